@@ -1,0 +1,1 @@
+"""py_trees behaviours and the named tree factories (untangling, knot tying, inspection)."""

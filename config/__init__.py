@@ -1,0 +1,28 @@
+"""Typed, frozen configuration loaded from YAML: defaults in `defaults.yaml`, user files override."""
+from config.loader import ConfigError, load_config, load_section
+from config.schema import (
+    AppConfig,
+    AppearanceConfig,
+    CableConfig,
+    CameraConfig,
+    PerceptionConfig,
+    RobotConfig,
+    SessionConfig,
+    SimConfig,
+    WorkspaceConfig,
+)
+
+__all__ = [
+    "AppConfig",
+    "AppearanceConfig",
+    "CableConfig",
+    "CameraConfig",
+    "ConfigError",
+    "PerceptionConfig",
+    "RobotConfig",
+    "SessionConfig",
+    "SimConfig",
+    "WorkspaceConfig",
+    "load_config",
+    "load_section",
+]

@@ -1,0 +1,53 @@
+# The one home of every default. A user file (--config FILE) overrides only the keys it names.
+cable:
+  length_m: 3.0          # the paper's cable: 3x the workspace width, so it often leaves the image
+  radius_m: 0.004
+  segments: 100          # 3 cm per segment; see BENCHMARKS.md for speed at other counts
+  mass_kg: 0.09
+  young_pa: 3.0e+5
+  damping: 0.02
+  friction: 0.6
+sim:
+  timestep_s: 0.002      # 1-2 ms is stable; 5 ms lets edges stretch 12 %
+  settle_s: 1.5
+  table_size_m: [1.8, 1.4]   # larger than the visible area, so the cable can leave the image
+appearance:
+  cable_brightness: 225.0
+  background_brightness: 18.0  # black foam
+  texture: smooth
+  braid_period_px: 7.0
+  noise_sd: 3.0
+  blur_sigma_px: 0.6
+camera:
+  width_px: 1032         # PhoXi "small" mode
+  height_px: 772
+  height_above_table_m: 1.0
+  focal_px: 1032.0       # 1.0 m of table across the image width
+  depth_noise_sd_m: 0.0005
+workspace:
+  visible_size_m: [1.0, 0.75]
+  reach_margin_m: 0.0
+  min_height_m: 0.0
+  max_height_m: 0.45
+robot:
+  speed_m_per_s: 0.3     # YuMi-like TCP speed; over/under stays safe up to 0.5 m/s
+  lift_height_m: 0.1
+  left_base_m: [-0.2, -0.6]
+  right_base_m: [0.2, -0.6]
+  reach_m: 1.0
+  min_arm_separation_m: 0.06
+  grasp_seconds: 0.6
+  motion_timeout_s: 30.0
+perception:
+  tracer: learned
+  step_px: 12.0
+  max_steps: 500
+  topology_time_limit_s: 2.0
+session:
+  tree: untangle
+  backend: sim
+  scene: D1
+  seed: 0
+  max_minutes: 15.0
+  snapshots: changes
+  out_dir: runs

@@ -1,0 +1,104 @@
+"""The configuration's shape: one frozen dataclass per section, bounds in field metadata.
+
+Values live only in `defaults.yaml`; this file says what each value may be. `bounded(hi)` and
+`choice(*options)` attach the checks the loader applies, beside the value's name.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+
+def bounded(lo=None, hi=None):
+    return field(metadata={"min": lo, "max": hi})
+
+
+def choice(*options):
+    return field(metadata={"choices": options})
+
+
+@dataclass(frozen=True)
+class CableConfig:
+    length_m: float = bounded(0.2, 6.0)
+    radius_m: float = bounded(0.001, 0.02)
+    segments: int = bounded(10, 400)
+    mass_kg: float = bounded(0.001, 2.0)
+    young_pa: float = bounded(1.0e2, 1.0e9)
+    damping: float = bounded(0.0, 10.0)
+    friction: float = bounded(0.0, 2.0)
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    timestep_s: float = bounded(0.0005, 0.004)
+    settle_s: float = bounded(0.0, 30.0)
+    table_size_m: tuple[float, float]
+
+
+@dataclass(frozen=True)
+class AppearanceConfig:
+    cable_brightness: float = bounded(30.0, 255.0)
+    background_brightness: float = bounded(0.0, 120.0)
+    texture: str = choice("smooth", "braided")
+    braid_period_px: float = bounded(2.0, 40.0)
+    noise_sd: float = bounded(0.0, 30.0)
+    blur_sigma_px: float = bounded(0.0, 5.0)
+
+
+@dataclass(frozen=True)
+class CameraConfig:
+    width_px: int = bounded(64, 4096)
+    height_px: int = bounded(64, 4096)
+    height_above_table_m: float = bounded(0.3, 3.0)
+    focal_px: float = bounded(50.0, 10000.0)
+    depth_noise_sd_m: float = bounded(0.0, 0.05)
+
+
+@dataclass(frozen=True)
+class WorkspaceConfig:
+    visible_size_m: tuple[float, float]
+    reach_margin_m: float = bounded(0.0, 0.5)
+    min_height_m: float = bounded(-0.01, 0.1)
+    max_height_m: float = bounded(0.05, 1.0)
+
+
+@dataclass(frozen=True)
+class RobotConfig:
+    speed_m_per_s: float = bounded(0.01, 0.5)
+    lift_height_m: float = bounded(0.01, 0.4)
+    left_base_m: tuple[float, float]
+    right_base_m: tuple[float, float]
+    reach_m: float = bounded(0.1, 2.0)
+    min_arm_separation_m: float = bounded(0.0, 0.5)
+    grasp_seconds: float = bounded(0.0, 5.0)
+    motion_timeout_s: float = bounded(1.0, 600.0)
+
+
+@dataclass(frozen=True)
+class PerceptionConfig:
+    tracer: str = choice("learned", "analytic")
+    step_px: float = bounded(4.0, 40.0)
+    max_steps: int = bounded(10, 5000)
+    topology_time_limit_s: float = bounded(0.05, 60.0)
+
+
+@dataclass(frozen=True)
+class SessionConfig:
+    tree: str
+    backend: str = choice("sim", "yumi")
+    scene: str
+    seed: int = bounded(0, 2**31 - 1)
+    max_minutes: float = bounded(0.1, 600.0)
+    snapshots: str = choice("every", "changes", "none")
+    out_dir: str
+
+
+@dataclass(frozen=True)
+class AppConfig:
+    cable: CableConfig
+    sim: SimConfig
+    appearance: AppearanceConfig
+    camera: CameraConfig
+    workspace: WorkspaceConfig
+    robot: RobotConfig
+    perception: PerceptionConfig
+    session: SessionConfig

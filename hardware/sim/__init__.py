@@ -1,0 +1,1 @@
+"""The simulated workcell: a MuJoCo cable, two grippers, an overhead camera and a scene library."""

@@ -1,0 +1,1 @@
+"""Manipulation primitives as validated plans in workspace coordinates, executed through `hardware`."""
