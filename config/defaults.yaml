@@ -48,6 +48,7 @@ session:
   backend: sim
   scene: D1
   seed: 0
-  max_minutes: 15.0
+  max_minutes: 15.0      # the paper's limit per rollout, on the session clock (robot + compute time)
+  max_cycles: 60
   snapshots: changes
   out_dir: runs

@@ -87,7 +87,8 @@ class SessionConfig:
     backend: str = choice("sim", "yumi")
     scene: str
     seed: int = bounded(0, 2**31 - 1)
-    max_minutes: float = bounded(0.1, 600.0)
+    max_minutes: float = bounded(0.01, 600.0)
+    max_cycles: int = bounded(1, 1000)
     snapshots: str = choice("every", "changes", "none")
     out_dir: str
 

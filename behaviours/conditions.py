@@ -1,0 +1,96 @@
+"""Instant checks on the blackboard that steer the flowchart; they never fail with a reason."""
+from __future__ import annotations
+
+import py_trees
+from py_trees.common import Access, Status
+
+from behaviours import keys
+
+
+class _Check(py_trees.behaviour.Behaviour):
+    reads: tuple[str, ...] = (keys.STATE,)
+
+    def __init__(self, name: str):
+        super().__init__(name)
+        self.blackboard = self.attach_blackboard_client(name=name)
+        for key in self.reads:
+            self.blackboard.register_key(key, access=Access.READ)
+
+    def update(self) -> Status:
+        holds, because = self.check()
+        self.feedback_message = because
+        return Status.SUCCESS if holds else Status.FAILURE
+
+    def check(self) -> tuple[bool, str]:
+        raise NotImplementedError
+
+
+class TraceEndedBy(_Check):
+    """The latest trace stopped for `end` (EDGE: it left the workspace; RETRACE: it looped in a knot)."""
+
+    def __init__(self, name: str, end: str):
+        super().__init__(name)
+        self.end = end
+
+    def check(self):
+        got = self.blackboard.get(keys.STATE).trace.end.name
+        return got == self.end, f"trace ended by {got}"
+
+
+class KnotFound(_Check):
+    def check(self):
+        topology = self.blackboard.get(keys.STATE).topology
+        return bool(topology.knots), f"{len(topology.knots)} knot(s), closure {topology.status}"
+
+
+class NoKnotOnCompleteTrace(_Check):
+    """Untangled only when the whole cable was traced end to end and its closure is the unknot."""
+
+    def check(self):
+        state = self.blackboard.get(keys.STATE)
+        complete = state.trace.end.name == "ENDPOINT"
+        unknot = state.topology.knotted is False
+        return complete and unknot, f"complete trace: {complete}, closure {state.topology.status}"
+
+
+class IsUntangled(_Check):
+    reads = (keys.UNTANGLED,)
+
+    def check(self):
+        done = bool(self.blackboard.get(keys.UNTANGLED))
+        return done, "untangled" if done else "not yet"
+
+
+class MarkUntangled(py_trees.behaviour.Behaviour):
+    def __init__(self, name: str = "Mark Untangled"):
+        super().__init__(name)
+        self.blackboard = self.attach_blackboard_client(name=name)
+        self.blackboard.register_key(keys.UNTANGLED, access=Access.WRITE)
+
+    def update(self) -> Status:
+        self.blackboard.set(keys.UNTANGLED, True)
+        return Status.SUCCESS
+
+
+class StartCycle(py_trees.behaviour.Behaviour):
+    """Counts cycles and clears last cycle's conclusions, so nothing stale steers this one."""
+
+    def __init__(self, name: str = "Start Cycle"):
+        super().__init__(name)
+        self.blackboard = self.attach_blackboard_client(name=name)
+        for key in (keys.CYCLE, keys.UNTANGLED, keys.STATE, keys.ENDPOINTS):
+            self.blackboard.register_key(key, access=Access.WRITE)
+        self.services = None
+
+    def setup(self, **kwargs) -> None:
+        self.services = kwargs["services"]
+
+    def update(self) -> Status:
+        cycle = self.blackboard.get(keys.CYCLE) + 1
+        self.blackboard.set(keys.CYCLE, cycle)
+        self.blackboard.set(keys.UNTANGLED, False)
+        self.blackboard.unset(keys.STATE)
+        self.blackboard.unset(keys.ENDPOINTS)
+        self.services.record.event("cycle", cycle=cycle, session_seconds=self.services.clock.seconds)
+        self.feedback_message = f"cycle {cycle}"
+        return Status.SUCCESS

@@ -1,0 +1,29 @@
+"""Typed failure reasons, so a session log says why a branch failed instead of a bare FAILURE."""
+from __future__ import annotations
+
+import enum
+from dataclasses import asdict, dataclass
+
+
+class FailureKind(enum.Enum):
+    PRECONDITION = "precondition"  # what the action needs is not there (no endpoint, no knot points)
+    PERCEPTION = "perception"  # the image could not be read as a cable state
+    PLANNING = "planning"  # no valid plan (unreachable, outside the workspace, arm collision)
+    EXECUTION = "execution"  # the robot failed while moving or grasping
+    POSTCONDITION = "postcondition"  # the action ran but the world is not as intended
+    CANCELLED = "cancelled"  # pre-empted by the tree
+    TIME_LIMIT = "time_limit"  # the session ran out of time
+
+
+@dataclass(frozen=True)
+class FailureReason:
+    kind: FailureKind
+    code: str  # short machine-readable tag, e.g. "grasp_missed", "no_endpoints"
+    message: str
+    behaviour: str
+
+    def to_json(self) -> dict:
+        return {**asdict(self), "kind": self.kind.value}
+
+    def __str__(self) -> str:
+        return f"{self.kind.value}/{self.code} in '{self.behaviour}': {self.message}"

@@ -1,0 +1,20 @@
+"""Every blackboard key the trees use, in one place, so behaviours declare exactly these."""
+OBSERVATION = "/observation"  # hardware.interfaces.Observation, the latest capture
+ENDPOINTS = "/endpoints"  # tuple of perception.endpoints.Endpoint
+STATE = "/cable_state"  # perception.state.CableState of the latest trace
+FAILURE = "/failure"  # behaviours.failures.FailureReason of the latest failure
+UNTANGLED = "/untangled"  # bool: the verify branch saw no knot on a complete trace
+CYCLE = "/cycle"  # int: untangling cycles started
+ACTIONS = "/actions"  # list of dicts: every manipulation attempted, with its outcome
+
+ALL = (OBSERVATION, ENDPOINTS, STATE, FAILURE, UNTANGLED, CYCLE, ACTIONS)
+
+
+def reset_blackboard() -> None:
+    """Clear the process-wide blackboard and set the values a session starts from."""
+    import py_trees
+
+    py_trees.blackboard.Blackboard.clear()
+    py_trees.blackboard.Blackboard.set(CYCLE, 0)
+    py_trees.blackboard.Blackboard.set(UNTANGLED, False)
+    py_trees.blackboard.Blackboard.set(ACTIONS, [])

@@ -1,0 +1,81 @@
+"""Acting: each behaviour runs one manipulation primitive through the injected service."""
+from __future__ import annotations
+
+import threading
+
+from py_trees.common import Status
+
+from behaviours import keys
+from behaviours.failures import FailureKind
+from behaviours.jobs import JobBehaviour
+
+
+class ManipulationAction(JobBehaviour):
+    """Runs `primitive(observation, state, cancel)`; the outcome is logged to /actions and the record."""
+
+    reads = (keys.OBSERVATION, keys.STATE)
+    writes = (keys.ACTIONS,)
+    primitive = ""
+
+    def inputs(self):
+        return self.blackboard.get(keys.OBSERVATION), self.blackboard.get(keys.STATE)
+
+    def finish(self, outcome) -> Status:
+        entry = {
+            "primitive": self.primitive,
+            "behaviour": self.name,
+            "ok": bool(outcome.ok),
+            "reason": outcome.reason,
+            "message": outcome.message,
+            "robot_seconds": float(outcome.robot_seconds),
+        }
+        actions = list(self.blackboard.get(keys.ACTIONS))
+        actions.append(entry)
+        self.blackboard.set(keys.ACTIONS, actions)
+        self.services.record.event("action", **entry)
+        if outcome.ok:
+            self.feedback_message = f"{self.primitive} done in {outcome.robot_seconds:.1f} robot s"
+            return Status.SUCCESS
+        kind = FailureKind.CANCELLED if outcome.reason == "cancelled" else FailureKind.EXECUTION
+        return self.fail(kind, outcome.reason or "failed", outcome.message)
+
+
+class Perturb(ManipulationAction):
+    """No usable endpoint: nudge the cable near the best guess of one (or anywhere on it)."""
+
+    reads = (keys.OBSERVATION, keys.ENDPOINTS)
+    primitive = "perturbation"
+
+    def inputs(self):
+        endpoints = self.blackboard.get(keys.ENDPOINTS) if self.blackboard.exists(keys.ENDPOINTS) else ()
+        return self.blackboard.get(keys.OBSERVATION), (endpoints[0] if endpoints else None)
+
+    def work(self, inputs, cancel: threading.Event):
+        observation, near_px = inputs
+        return self.services.manipulation.perturb(observation, near_px, cancel)
+
+
+class Expose(ManipulationAction):
+    primitive = "exposure"
+
+    def work(self, inputs, cancel: threading.Event):
+        return self.services.manipulation.expose(*inputs, cancel)
+
+
+class Dilate(ManipulationAction):
+    """Cage-pinch dilation of the first knot; `partial` separates only a little (a retrace in a knot)."""
+
+    def __init__(self, name: str, partial: bool):
+        super().__init__(name)
+        self.partial = partial
+        self.primitive = "partial_dilation" if partial else "cage_pinch_dilation"
+
+    def work(self, inputs, cancel: threading.Event):
+        return self.services.manipulation.dilate(*inputs, self.partial, cancel)
+
+
+class SeparateEndpoints(ManipulationAction):
+    primitive = "endpoint_separation"
+
+    def work(self, inputs, cancel: threading.Event):
+        return self.services.manipulation.separate_endpoints(*inputs, cancel)

@@ -1,0 +1,77 @@
+"""The untangling flowchart of HANDLOOM as a py_trees tree.
+
+    detect endpoints -> (none: perturb, look again) -> trace
+      -> (trace leaves the workspace: exposure move)
+      -> (trace retraces in a knot: partial cage-pinch dilation)
+      -> (knot: cage-pinch dilation)
+      -> (no knot: endpoint separation, second look, no knot on a complete trace: untangled)
+
+Each cycle ends by asking `Untangled?`; until it holds, `Retry` runs a fresh cycle. An action
+branch that fails records its typed reason and still ends the cycle (never falls through to the
+next branch), so a failed dilation is retried from a new look rather than mistaken for "no knot".
+"""
+from __future__ import annotations
+
+import py_trees
+from py_trees.composites import Selector, Sequence
+from py_trees.decorators import FailureIsSuccess, Retry
+
+from behaviours.conditions import IsUntangled, KnotFound, MarkUntangled, NoKnotOnCompleteTrace, StartCycle, TraceEndedBy
+from behaviours.manipulation_actions import Dilate, Expose, Perturb, SeparateEndpoints
+from behaviours.perception_actions import Capture, DetectEndpoints, EstimateState
+from behaviours.time_limit import SessionTimeLimit
+from config import AppConfig
+
+
+def create_untangle_tree(config: AppConfig) -> py_trees.behaviour.Behaviour:
+    cycle = Sequence(
+        "Untangling Cycle",
+        memory=True,
+        children=[
+            StartCycle(),
+            Capture("Capture"),
+            _find_endpoints(),
+            EstimateState("Trace"),
+            _respond_to_state(),
+            IsUntangled("Untangled?"),
+        ],
+    )
+    repeat = Retry("Until Untangled", cycle, num_failures=config.session.max_cycles)
+    return SessionTimeLimit("Untangling Session", repeat, limit_s=60.0 * config.session.max_minutes)
+
+
+def _find_endpoints() -> py_trees.behaviour.Behaviour:
+    perturb_and_look_again = Sequence(
+        "Perturb And Look Again",
+        memory=True,
+        children=[Perturb("Perturbation Move"), py_trees.behaviours.Failure("Look Again")],
+    )
+    return Selector("Find Endpoints", memory=True, children=[DetectEndpoints("Detect Endpoints"), perturb_and_look_again])
+
+
+def _respond_to_state() -> py_trees.behaviour.Behaviour:
+    def branch(name, condition, action):
+        return Sequence(name, memory=True, children=[condition, FailureIsSuccess(f"{action.name} Done", action)])
+
+    verify = Sequence(
+        "Verify",
+        memory=True,
+        children=[
+            SeparateEndpoints("Endpoint Separation"),
+            Capture("Second Look"),
+            DetectEndpoints("Detect Endpoints Again"),
+            EstimateState("Trace Again"),
+            NoKnotOnCompleteTrace("No Knot On Complete Trace?"),
+            MarkUntangled(),
+        ],
+    )
+    return Selector(
+        "Respond To Trace",
+        memory=True,
+        children=[
+            branch("Expose", TraceEndedBy("Trace Left Workspace?", "EDGE"), Expose("Exposure Move")),
+            branch("Loosen", TraceEndedBy("Trace Retraced?", "RETRACE"), Dilate("Partial Dilation", partial=True)),
+            branch("Untie", KnotFound("Knot Found?"), Dilate("Cage-Pinch Dilation", partial=False)),
+            FailureIsSuccess("Verify Done", verify),
+        ],
+    )

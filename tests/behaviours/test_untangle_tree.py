@@ -1,0 +1,123 @@
+"""The untangling flowchart's branches with scripted perception: each situation leads to its move."""
+import dataclasses
+import time
+
+import py_trees
+import pytest
+from py_trees.common import Status
+
+from behaviours import keys
+from behaviours.ticking import tick_until_done
+from behaviours.trees import create_tree
+from config import load_config
+
+from conftest import Outcome, RecordingManipulation, ScriptedPerception, state
+
+
+def run(services, *, max_cycles=10, max_minutes=15.0, max_ticks=2000):
+    config = load_config(overrides={"session": {"max_cycles": max_cycles, "max_minutes": max_minutes}})
+    tree = py_trees.trees.BehaviourTree(create_tree("untangle", config))
+    tree.setup(services=services)
+    status = tick_until_done(tree, period_s=0.001, max_ticks=max_ticks)
+    return status, py_trees.blackboard.Blackboard
+
+
+def test_no_knot_is_verified_by_separation_and_a_second_look(make_services):
+    services = make_services(ScriptedPerception(endpoints=[[(1, 1)]], states=[state()]))
+    status, board = run(services)
+    assert status == Status.SUCCESS
+    assert services.manipulation.calls == ["separation"]
+    assert board.get(keys.UNTANGLED) is True
+
+
+def test_knot_leads_to_dilation_then_verification(make_services):
+    perception = ScriptedPerception(endpoints=[[(1, 1)]], states=[state(knots=1), state(), state()])
+    services = make_services(perception)
+    status, _ = run(services)
+    assert status == Status.SUCCESS
+    assert services.manipulation.calls == ["dilation", "separation"]
+
+
+@pytest.mark.parametrize("end, move", [("EDGE", "expose"), ("RETRACE", "partial_dilation")])
+def test_trace_end_selects_the_move(make_services, end, move):
+    services = make_services(ScriptedPerception(endpoints=[[(1, 1)]], states=[state(end=end), state(), state()]))
+    status, _ = run(services)
+    assert status == Status.SUCCESS
+    assert services.manipulation.calls[0] == move
+
+
+def test_no_endpoint_perturbs_and_looks_again(make_services):
+    services = make_services(ScriptedPerception(endpoints=[[], [(3, 4)]], states=[state()]))
+    status, board = run(services)
+    assert status == Status.SUCCESS
+    assert services.manipulation.calls == ["perturb", "separation"]
+    assert board.get(keys.CYCLE) == 2
+
+
+def test_a_knot_seen_again_after_separation_is_not_untangled(make_services):
+    # first look: no knot; the second look after separation reveals one; then it is untied
+    perception = ScriptedPerception(endpoints=[[(1, 1)]], states=[state(), state(knots=1), state(knots=1), state(), state()])
+    services = make_services(perception)
+    status, board = run(services)
+    assert status == Status.SUCCESS
+    assert services.manipulation.calls == ["separation", "dilation", "separation"]
+    assert board.get(keys.CYCLE) == 3
+
+
+def test_incomplete_trace_without_knot_is_not_called_untangled(make_services):
+    services = make_services(ScriptedPerception(endpoints=[[(1, 1)]], states=[state(end="FINISHED")]))
+    status, board = run(services, max_cycles=3)
+    assert status == Status.FAILURE
+    assert board.get(keys.UNTANGLED) is False
+
+
+def test_perception_error_ends_the_cycle_with_its_typed_reason(make_services):
+    services = make_services(ScriptedPerception(endpoints=[[(1, 1)]], states=[ValueError("no cable near the start")]))
+    status, board = run(services, max_cycles=2)
+    assert status == Status.FAILURE
+    failure = board.get(keys.FAILURE)
+    assert (failure.kind.value, failure.code) == ("perception", "trace_failed")
+    assert "no cable near the start" in failure.message
+    assert ("failure", failure.to_json()) in services.record.events
+
+
+def test_failed_dilation_is_recorded_and_retried_not_taken_for_no_knot(make_services):
+    perception = ScriptedPerception(endpoints=[[(1, 1)]], states=[state(knots=1), state(knots=1), state(), state()])
+    services = make_services(perception)
+    services.manipulation.outcome = Outcome(ok=False, reason="grasp_missed", message="no cable at pinch")
+    status, board = run(services, max_cycles=2)
+    assert services.manipulation.calls == ["dilation", "dilation"]
+    assert status == Status.FAILURE
+    assert board.get(keys.FAILURE).code == "grasp_missed"
+    assert [a["reason"] for a in board.get(keys.ACTIONS)] == ["grasp_missed", "grasp_missed"]
+
+
+def test_session_time_limit_stops_the_session(make_services):
+    perception = ScriptedPerception(endpoints=[[(1, 1)]], states=[state(knots=1)])
+    services = make_services(perception)
+    services.manipulation.outcome = dataclasses.replace(Outcome(), robot_seconds=40.0)
+    status, board = run(services, max_cycles=100, max_minutes=1.0)
+    assert status == Status.FAILURE
+    assert board.get(keys.FAILURE).code == "time_limit"
+    assert len(services.manipulation.calls) == 2  # 80 robot seconds passed the 60 s limit
+
+
+def test_preempting_a_running_action_cancels_it(make_services):
+    services = make_services(ScriptedPerception(endpoints=[[(1, 1)]], states=[state(knots=1)]))
+    services.manipulation = RecordingManipulation(services.robot, block=True)
+    config = load_config()
+    tree = py_trees.trees.BehaviourTree(create_tree("untangle", config))
+    tree.setup(services=services)
+    for _ in range(400):
+        tree.tick()
+        if services.manipulation.calls:
+            break
+        time.sleep(0.005)
+    assert tree.root.status == Status.RUNNING
+    tree.root.stop(Status.INVALID)
+    assert services.manipulation.cancelled.wait(timeout=5.0)
+
+
+def test_unknown_tree_lists_the_available_ones():
+    with pytest.raises(ValueError, match="available trees: untangle"):
+        create_tree("knit", load_config())
