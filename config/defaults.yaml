@@ -52,3 +52,16 @@ session:
   max_cycles: 60
   snapshots: changes
   out_dir: runs
+yumi:                    # the real workcell; unused in simulation
+  rws_url: http://192.168.125.1
+  username: Default User
+  password: robotics
+  request_timeout_s: 5.0
+  table_from_robot_xyz_m: [0.0, -0.6, -0.02]   # robot base in the table frame (calibrate per cell)
+  table_from_robot_yaw_deg: 90.0
+  grasp_height_offset_m: 0.0
+  gripper_open_mm: 20.0
+  cage_gap_mm: 11.0     # cable diameter plus a few mm: the cable slides but cannot escape
+  camera_producer_cti: /opt/photoneo/PhoXiControl/API/lib/photoneo.cti
+  camera_serial: ""
+  table_from_camera_xyz_m: [0.0, 0.0, 1.0]

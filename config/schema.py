@@ -94,6 +94,22 @@ class SessionConfig:
 
 
 @dataclass(frozen=True)
+class YumiConfig:
+    rws_url: str
+    username: str
+    password: str
+    request_timeout_s: float = bounded(0.5, 60.0)
+    table_from_robot_xyz_m: tuple[float, float, float]
+    table_from_robot_yaw_deg: float = bounded(-180.0, 180.0)
+    grasp_height_offset_m: float = bounded(-0.05, 0.05)
+    gripper_open_mm: float = bounded(5.0, 25.0)
+    cage_gap_mm: float = bounded(1.0, 25.0)
+    camera_producer_cti: str
+    camera_serial: str
+    table_from_camera_xyz_m: tuple[float, float, float]
+
+
+@dataclass(frozen=True)
 class AppConfig:
     cable: CableConfig
     sim: SimConfig
@@ -103,3 +119,4 @@ class AppConfig:
     robot: RobotConfig
     perception: PerceptionConfig
     session: SessionConfig
+    yumi: YumiConfig

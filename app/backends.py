@@ -1,0 +1,59 @@
+"""Choosing the hardware: the simulated workcell (default) or the real YuMi with its camera."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+from config import AppConfig
+from hardware.interfaces import BimanualRobot, Camera
+from hardware.workspace import Workspace
+
+
+class SessionSetupError(RuntimeError):
+    """The session cannot start (unknown scene, robot unreachable, missing driver); says why."""
+
+
+@dataclass
+class Backend:
+    camera: Camera
+    robot: BimanualRobot
+    workspace: Workspace
+    ground_truth_unknotted: Callable[[], bool | None]  # None where no ground truth exists
+    close: Callable[[], None]
+
+
+def make_backend(config: AppConfig, printer=print) -> Backend:
+    if config.session.backend == "sim":
+        return _sim_backend(config, printer)
+    return _yumi_backend(config)
+
+
+def _sim_backend(config: AppConfig, printer) -> Backend:
+    from hardware.sim.backend import make_sim_backend
+    from hardware.sim.ground_truth import ground_truth
+    from hardware.sim.scenes import TIERS, build_scene_world, generate_valid_scene
+
+    tier, seed = config.session.scene, config.session.seed
+    if tier not in TIERS:
+        raise SessionSetupError(f"unknown scene tier {tier!r}; known tiers: {', '.join(TIERS)}")
+    printer(f"building scene {tier} seed {seed} ...")
+    scene = generate_valid_scene(tier, seed, config)
+    world = build_scene_world(scene, config)
+    sim = make_sim_backend(config, world, seed=seed)
+    printer(f"scene: {scene.description} (closure: {', '.join(scene.expected)})")
+
+    def unknotted() -> bool:
+        truth = ground_truth(sim.world, sim.workspace)
+        return not any(cable.knotted for cable in truth.cables)
+
+    return Backend(sim.camera, sim.robot, sim.workspace, unknotted, sim.robot.close)
+
+
+def _yumi_backend(config: AppConfig) -> Backend:
+    from hardware.yumi import YumiUnavailable, make_yumi_backend
+
+    try:
+        yumi = make_yumi_backend(config)
+    except YumiUnavailable as error:
+        raise SessionSetupError(str(error)) from None
+    return Backend(yumi.camera, yumi.robot, yumi.workspace, lambda: None, yumi.close)

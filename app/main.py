@@ -1,0 +1,72 @@
+"""Run one session: `python app/main.py [--tree untangle] [--backend sim|yumi] [--scene D1 --seed 0] ...`.
+
+Exit code 0 only when the session ends untangled (or, for other trees, succeeds).
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+if __package__ in (None, ""):
+    sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+from config import ConfigError, load_config  # noqa: E402
+
+
+def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(description="Run a cable untangling session (simulation by default).")
+    parser.add_argument("--tree", help="tree to run (default from config: untangle)")
+    parser.add_argument("--backend", choices=("sim", "yumi"), help="hardware backend (default: sim)")
+    parser.add_argument("--scene", help="simulated scene tier, e.g. D1, D2, D3, C1, A2 (sim only)")
+    parser.add_argument("--seed", type=int, help="scene and action seed")
+    parser.add_argument("--config", type=Path, help="YAML file overriding config/defaults.yaml")
+    parser.add_argument("--out", help="folder for session records (default: runs)")
+    parser.add_argument("--max-minutes", type=float, help="session time limit on the session clock")
+    parser.add_argument("--snapshots", choices=("every", "changes", "none"), help="when to print the tree")
+    parser.add_argument("--step", action="store_true", help="tick once per key press")
+    return parser.parse_args(argv)
+
+
+def config_from_args(args: argparse.Namespace):
+    session = {
+        key: value
+        for key, value in {
+            "tree": args.tree,
+            "backend": args.backend,
+            "scene": args.scene,
+            "seed": args.seed,
+            "out_dir": args.out,
+            "max_minutes": args.max_minutes,
+            "snapshots": args.snapshots,
+        }.items()
+        if value is not None
+    }
+    return load_config(args.config, overrides={"session": session} if session else None)
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv)
+    try:
+        config = config_from_args(args)
+    except ConfigError as error:
+        print(f"configuration error: {error}", file=sys.stderr)
+        return 2
+    from app.backends import SessionSetupError
+    from app.session import run_session
+
+    try:
+        summary = run_session(config, step_mode=args.step)
+    except SessionSetupError as error:
+        print(f"session could not start: {error}", file=sys.stderr)
+        return 2
+    print(
+        f"\nresult: {summary.result} | untangled: {summary.untangled} | ground truth unknotted: "
+        f"{summary.ground_truth_unknotted} | actions: {len(summary.actions)} | robot {summary.robot_seconds / 60:.1f} min "
+        f"| wall {summary.wall_seconds:.0f} s\nrecord: {summary.folder}"
+    )
+    return 0 if summary.untangled else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

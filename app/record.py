@@ -1,0 +1,104 @@
+"""A session's record on disk: everything the robot saw, believed and did, written as it happens.
+
+Layout of one session folder:
+  events.jsonl      one JSON object per line, flushed at once (a crash keeps every earlier event)
+  config.json       the configuration the session ran with
+  observations/     NNN.png (greyscale) and NNN_depth_mm.png (16-bit depth) per capture
+  overlays/         NNN.png: the trace of that cycle over the image, violet -> red, crossings marked
+  snapshots.txt     the tree's ASCII snapshots
+  tree.png          a picture of the tree with the final statuses
+  summary.json      what the session concluded (see `app.session.SessionSummary`)
+"""
+from __future__ import annotations
+
+import dataclasses
+import enum
+import json
+import time
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from hardware.interfaces import Observation
+
+
+class SessionRecord:
+    def __init__(self, folder: Path):
+        self.folder = folder
+        for sub in ("observations", "overlays"):
+            (folder / sub).mkdir(parents=True, exist_ok=True)
+        self._events = open(folder / "events.jsonl", "a", buffering=1)
+        self._snapshots = open(folder / "snapshots.txt", "a", buffering=1)
+        self._started = time.monotonic()
+        self._captures = 0
+        self._overlays = 0
+
+    @classmethod
+    def create(cls, out_dir: str | Path, label: str) -> "SessionRecord":
+        """A new folder `<out_dir>/<UTC time>_<label>`, never reusing one that exists."""
+        stamp = time.strftime("%Y%m%d-%H%M%S", time.gmtime())
+        base = Path(out_dir) / f"{stamp}_{label}"
+        folder, n = base, 1
+        while folder.exists():
+            folder, n = base.with_name(f"{base.name}-{n}"), n + 1
+        return cls(folder)
+
+    def event(self, event_type: str, **fields) -> None:
+        entry = {"t_wall_s": round(time.monotonic() - self._started, 4), "type": event_type, **fields}
+        self._events.write(json.dumps(entry, default=_jsonable) + "\n")
+
+    def snapshot(self, text: str, tick: int) -> None:
+        self._snapshots.write(f"--- tick {tick} ---\n{text}\n")
+
+    def save_observation(self, observation: Observation) -> None:
+        self._captures += 1
+        name = f"{self._captures:03d}"
+        cv2.imwrite(str(self.folder / "observations" / f"{name}.png"), observation.image)
+        depth_mm = np.clip(np.nan_to_num(observation.depth_m) * 1000.0, 0, 65535).astype(np.uint16)
+        cv2.imwrite(str(self.folder / "observations" / f"{name}_depth_mm.png"), depth_mm)
+        self.event("observation", capture=self._captures, timestamp_s=observation.timestamp_s)
+
+    def save_state(self, observation: Observation, state) -> None:
+        from app.overlay import draw_state
+
+        self._overlays += 1
+        path = self.folder / "overlays" / f"{self._overlays:03d}.png"
+        cv2.imwrite(str(path), draw_state(observation.image, state))
+        topology = state.topology
+        self.event(
+            "state",
+            overlay=str(path.relative_to(self.folder)),
+            trace_points=len(state.trace.points),
+            trace_end=state.trace.end.name,
+            crossings=len(state.crossings),
+            topology={"status": topology.status, "genus": topology.genus, "name": topology.name, "knots": len(topology.knots)},
+        )
+
+    def save_picture(self, name: str, picture: np.ndarray) -> Path:
+        path = self.folder / name
+        cv2.imwrite(str(path), picture)
+        return path
+
+    def write_json(self, name: str, data) -> Path:
+        path = self.folder / name
+        path.write_text(json.dumps(data, indent=2, default=_jsonable) + "\n")
+        return path
+
+    def close(self) -> None:
+        self._events.close()
+        self._snapshots.close()
+
+
+def _jsonable(value):
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, enum.Enum):
+        return value.name
+    if dataclasses.is_dataclass(value):
+        return dataclasses.asdict(value)
+    if isinstance(value, Path):
+        return str(value)
+    return repr(value)

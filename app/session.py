@@ -1,0 +1,138 @@
+"""One session: build the backend and services, tick the chosen tree, record everything, summarise."""
+from __future__ import annotations
+
+import time
+from dataclasses import asdict, dataclass
+
+import numpy as np
+import py_trees
+from py_trees.common import Status
+
+from app.backends import Backend, make_backend
+from app.record import SessionRecord
+from app.wiring import make_services
+from behaviours import keys
+from behaviours.display import ascii_snapshot, render_tree_picture
+from behaviours.ticking import tick_until_done
+from behaviours.trees import create_tree
+from config import AppConfig
+
+
+@dataclass(frozen=True)
+class SessionSummary:
+    untangled: bool  # what the tree concluded
+    ground_truth_unknotted: bool | None  # from the simulator's 3D state; None on the real robot
+    result: str  # "success" or the typed failure reason "kind/code"
+    failure_message: str | None
+    actions: list
+    cycles: int
+    robot_seconds: float
+    session_seconds: float
+    wall_seconds: float
+    tree: str
+    backend: str
+    scene: str | None
+    seed: int
+    folder: str
+
+
+def run_session(config: AppConfig, *, step_mode: bool = False, printer=print) -> SessionSummary:
+    session = config.session
+    label = f"{session.tree}_{session.backend}_{session.scene}_s{session.seed}"
+    record = SessionRecord.create(session.out_dir, label)
+    record.write_json("config.json", asdict(config))
+    started = time.monotonic()
+    printer(f"session record: {record.folder}")
+    backend = make_backend(config, printer=printer)
+    services = make_services(config, backend, record)
+    keys.reset_blackboard()
+    tree = py_trees.trees.BehaviourTree(create_tree(session.tree, config))
+    snapshots = _Snapshots(session.snapshots, record, printer)
+    tree.visitors.append(snapshots.visitor)
+    record.event("session_start", tree=session.tree, backend=session.backend, scene=session.scene, seed=session.seed)
+    try:
+        tree.setup(services=services)
+        status = tick_until_done(
+            tree,
+            period_s=0.02,
+            after_tick=snapshots.after_tick,
+            before_tick=_wait_for_key if step_mode else None,
+        )
+    except KeyboardInterrupt:
+        status = Status.FAILURE
+        record.event("failure", kind="cancelled", code="interrupted", message="stopped by the user", behaviour="session")
+    finally:
+        services.close()
+    summary = _summarise(config, backend, services, record, status, started)
+    record.save_picture("tree.png", render_tree_picture(tree.root))
+    record.write_json("summary.json", asdict(summary))
+    record.event("session_end", **{k: v for k, v in asdict(summary).items() if k != "actions"})
+    record.close()
+    backend.close()
+    return summary
+
+
+class _Snapshots:
+    """Prints the tree when it changes (or every tick), always keeping it in the record."""
+
+    def __init__(self, mode: str, record: SessionRecord, printer):
+        self.mode, self.record, self.printer = mode, record, printer
+        self.visitor = py_trees.visitors.SnapshotVisitor()
+        self.ticks = 0
+        self.last_progress = ""
+
+    def after_tick(self, tree: py_trees.trees.BehaviourTree) -> None:
+        self.ticks += 1
+        if not (self.visitor.changed or self.ticks == 1 or self.mode == "every"):
+            return
+        text = ascii_snapshot(tree, self.visitor)
+        self.record.snapshot(text, self.ticks)
+        if self.mode != "none":
+            self.printer(f"\n--- tick {self.ticks} ---\n{text}")
+        progress = _progress_line()
+        if progress != self.last_progress:
+            self.printer(progress)
+            self.last_progress = progress
+
+
+def _progress_line() -> str:
+    board = py_trees.blackboard.Blackboard
+    actions = board.get(keys.ACTIONS)
+    last = f"{actions[-1]['primitive']} ({'ok' if actions[-1]['ok'] else actions[-1]['reason']})" if actions else "none"
+    crossings = board.get(keys.STATE).crossings if board.exists(keys.STATE) else None
+    seen = "-" if crossings is None else str(len({c.crossing_id for c in crossings}))
+    return f"[cycle {board.get(keys.CYCLE)}] last action: {last} | crossings seen: {seen}"
+
+
+def _wait_for_key() -> None:
+    answer = input("press Enter to tick, q then Enter to stop: ")
+    if answer.strip().lower() == "q":
+        raise KeyboardInterrupt
+
+
+def _summarise(config, backend: Backend, services, record, status, started) -> SessionSummary:
+    board = py_trees.blackboard.Blackboard
+    untangled = bool(board.get(keys.UNTANGLED)) and status == Status.SUCCESS
+    failure = board.get(keys.FAILURE) if board.exists(keys.FAILURE) else None
+    if untangled:
+        result, message = "success", None
+    elif failure is not None:
+        result, message = f"{failure.kind.value}/{failure.code}", failure.message
+    else:
+        result, message = "failure/unknown", "the tree ended without a recorded reason"
+    return SessionSummary(
+        untangled=untangled,
+        ground_truth_unknotted=backend.ground_truth_unknotted(),
+        result=result,
+        failure_message=message,
+        actions=list(board.get(keys.ACTIONS)),
+        cycles=int(board.get(keys.CYCLE)),
+        robot_seconds=float(services.robot.robot_seconds),
+        session_seconds=float(services.clock.seconds),
+        wall_seconds=float(time.monotonic() - started),
+        tree=config.session.tree,
+        backend=config.session.backend,
+        scene=config.session.scene if config.session.backend == "sim" else None,
+        seed=int(config.session.seed),
+        folder=str(record.folder),
+    )
