@@ -1,0 +1,81 @@
+"""Exact invariants of a closed diagram, computed under a deadline.
+
+Knot Floer homology is fast on small diagrams but can take seconds on large irreducible ones, so
+diagrams above a size threshold go to a forked worker process that is killed when time runs out.
+"""
+from __future__ import annotations
+
+import multiprocessing
+from collections.abc import Sequence
+from dataclasses import dataclass
+from multiprocessing.connection import Connection
+
+import spherogram
+
+from perception.topology.hfk import floer_summary
+from perception.topology.naming import knot_name
+
+INLINE_MAX_CROSSINGS = 12
+
+
+@dataclass(frozen=True)
+class Invariants:
+    """Invariants of the knot; genus 0 holds exactly for the unknot."""
+
+    genus: int
+    fibered: bool
+    crossings_simplified: int
+    alexander: tuple[int, ...]
+    name: str | None
+
+
+def compute_invariants(pd: Sequence[Sequence[int]]) -> Invariants:
+    """Simplify with spherogram ('global'), then HFK (genus, fibered, Alexander) and a name."""
+    knot = spherogram.Link([tuple(crossing) for crossing in pd])
+    knot.simplify("global")
+    floer = floer_summary(knot)
+    return Invariants(
+        genus=floer.genus,
+        fibered=floer.fibered,
+        crossings_simplified=len(knot.crossings),
+        alexander=floer.alexander,
+        name=knot_name(knot),
+    )
+
+
+def invariants_within(pd: Sequence[Sequence[int]], time_limit_s: float) -> Invariants | None:
+    """compute_invariants, or None if it did not finish within time_limit_s.
+
+    Diagrams of at most INLINE_MAX_CROSSINGS crossings finish in milliseconds and run inline;
+    larger ones run in a forked process (a few ms of overhead) that is killed on expiry.
+    """
+    if len(pd) <= INLINE_MAX_CROSSINGS:
+        return compute_invariants(pd)
+    context = multiprocessing.get_context("fork")
+    receiver, sender = context.Pipe(duplex=False)
+    worker = context.Process(target=_work, args=(pd, sender), daemon=True)
+    worker.start()
+    sender.close()
+    try:
+        if not receiver.poll(max(time_limit_s, 0.0)):
+            return None
+        succeeded, payload = receiver.recv()
+    except EOFError as error:
+        raise RuntimeError("invariant worker exited without a result") from error
+    finally:
+        if worker.is_alive():
+            worker.kill()
+        worker.join()
+        receiver.close()
+    if not succeeded:
+        raise payload
+    return payload
+
+
+def _work(pd: Sequence[Sequence[int]], sender: Connection) -> None:
+    try:
+        sender.send((True, compute_invariants(pd)))
+    except Exception as error:  # re-raised in the parent, which owns error handling
+        sender.send((False, error))
+    finally:
+        sender.close()
