@@ -72,7 +72,7 @@ def _segments(cable: CableDrawing, index: int, px_per_m: float) -> dict | None:
         return None
     heights = np.asarray(cable.height_m, dtype=np.float64)
     radii = np.broadcast_to(np.asarray(cable.radius_px, dtype=np.float64), heights.shape)
-    dense = _catmull_rom(np.column_stack([points, heights * px_per_m, radii]))
+    dense = densify_centreline(np.column_stack([points, heights * px_per_m, radii]))
     step = np.linalg.norm(np.diff(dense[:, :2], axis=0), axis=1)
     arc = np.concatenate([[0.0], np.cumsum(step)])
     return {
@@ -86,8 +86,11 @@ def _segments(cable: CableDrawing, index: int, px_per_m: float) -> dict | None:
     }
 
 
-def _catmull_rom(points: np.ndarray) -> np.ndarray:
-    """Smooth densification, so a 3 cm simulation segment is drawn as a curve, not a chord."""
+def densify_centreline(points: np.ndarray) -> np.ndarray:
+    """Catmull-Rom densification to ~2 px spacing of (N, D) rows whose first two columns are pixels.
+
+    A 3 cm simulation segment is drawn as a curve, not a chord; ground truth uses the same curve.
+    """
     lengths = np.linalg.norm(np.diff(points[:, :2], axis=0), axis=1)
     keep = np.concatenate([[True], lengths > 1e-6])
     points = points[keep]
