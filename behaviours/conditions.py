@@ -37,20 +37,41 @@ class TraceEndedBy(_Check):
         return got == self.end, f"trace ended by {got}"
 
 
+def knots_by_rule(topology, rule: str) -> tuple:
+    """The knots a rule sees: invariant-gated spans, or the paper's heuristic rule alone (the baseline)."""
+    return topology.knots if rule == "invariants" else topology.heuristic_knots
+
+
 class KnotFound(_Check):
+    def __init__(self, name: str, rule: str):
+        super().__init__(name)
+        self.rule = rule
+
     def check(self):
         topology = self.blackboard.get(keys.STATE).topology
-        return bool(topology.knots), f"{len(topology.knots)} knot(s), closure {topology.status}"
+        found = knots_by_rule(topology, self.rule)
+        return bool(found), f"{len(found)} knot(s) by {self.rule}, closure {topology.status}"
 
 
 class NoKnotOnCompleteTrace(_Check):
-    """Untangled only when the whole cable was traced end to end and its closure is the unknot."""
+    """Untangled only when the whole cable was traced end to end and no knot is seen on it.
+
+    With invariants, "no knot" means the closure is exactly the unknot (an "unknown" verdict is
+    not enough); with the heuristic rule, that the rule finds no knot.
+    """
+
+    def __init__(self, name: str, rule: str):
+        super().__init__(name)
+        self.rule = rule
 
     def check(self):
         state = self.blackboard.get(keys.STATE)
         complete = state.trace.end.name == "ENDPOINT"
-        unknot = state.topology.knotted is False
-        return complete and unknot, f"complete trace: {complete}, closure {state.topology.status}"
+        if self.rule == "invariants":
+            no_knot = state.topology.knotted is False
+        else:
+            no_knot = not state.topology.heuristic_knots
+        return complete and no_knot, f"complete trace: {complete}, closure {state.topology.status}"
 
 
 class IsUntangled(_Check):

@@ -40,6 +40,7 @@ robot:
   motion_timeout_s: 30.0
 perception:
   tracer: learned
+  knot_rule: invariants   # exact (knot invariants of the closure) or the paper's heuristic rule alone
   step_px: 12.0
   max_steps: 500
   topology_time_limit_s: 2.0

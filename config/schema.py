@@ -76,6 +76,7 @@ class RobotConfig:
 @dataclass(frozen=True)
 class PerceptionConfig:
     tracer: str = choice("learned", "analytic")
+    knot_rule: str = choice("invariants", "heuristic")
     step_px: float = bounded(4.0, 40.0)
     max_steps: int = bounded(10, 5000)
     topology_time_limit_s: float = bounded(0.05, 60.0)

@@ -24,6 +24,7 @@ from config import AppConfig
 
 
 def create_untangle_tree(config: AppConfig) -> py_trees.behaviour.Behaviour:
+    rule = config.perception.knot_rule
     cycle = Sequence(
         "Untangling Cycle",
         memory=True,
@@ -32,7 +33,7 @@ def create_untangle_tree(config: AppConfig) -> py_trees.behaviour.Behaviour:
             Capture("Capture"),
             _find_endpoints(),
             EstimateState("Trace"),
-            _respond_to_state(),
+            _respond_to_state(rule),
             IsUntangled("Untangled?"),
         ],
     )
@@ -49,7 +50,7 @@ def _find_endpoints() -> py_trees.behaviour.Behaviour:
     return Selector("Find Endpoints", memory=True, children=[DetectEndpoints("Detect Endpoints"), perturb_and_look_again])
 
 
-def _respond_to_state() -> py_trees.behaviour.Behaviour:
+def _respond_to_state(rule: str) -> py_trees.behaviour.Behaviour:
     def branch(name, condition, action):
         return Sequence(name, memory=True, children=[condition, FailureIsSuccess(f"{action.name} Done", action)])
 
@@ -61,7 +62,7 @@ def _respond_to_state() -> py_trees.behaviour.Behaviour:
             Capture("Second Look"),
             DetectEndpoints("Detect Endpoints Again"),
             EstimateState("Trace Again"),
-            NoKnotOnCompleteTrace("No Knot On Complete Trace?"),
+            NoKnotOnCompleteTrace("No Knot On Complete Trace?", rule),
             MarkUntangled(),
         ],
     )
@@ -71,7 +72,7 @@ def _respond_to_state() -> py_trees.behaviour.Behaviour:
         children=[
             branch("Expose", TraceEndedBy("Trace Left Workspace?", "EDGE"), Expose("Exposure Move")),
             branch("Loosen", TraceEndedBy("Trace Retraced?", "RETRACE"), Dilate("Partial Dilation", partial=True)),
-            branch("Untie", KnotFound("Knot Found?"), Dilate("Cage-Pinch Dilation", partial=False)),
+            branch("Untie", KnotFound("Knot Found?", rule), Dilate("Cage-Pinch Dilation", partial=False)),
             FailureIsSuccess("Verify Done", verify),
         ],
     )

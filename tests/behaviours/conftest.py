@@ -24,7 +24,12 @@ def state(end="ENDPOINT", knots=0, knotted=None):
     return SimpleNamespace(
         trace=SimpleNamespace(points=np.zeros((10, 2)), end=End[end]),
         crossings=(),
-        topology=SimpleNamespace(knots=tuple(range(knots)), knotted=knotted, status="knotted" if knotted else "unknot"),
+        topology=SimpleNamespace(
+            knots=tuple(range(knots)),
+            heuristic_knots=tuple(range(knots)),
+            knotted=knotted,
+            status="knotted" if knotted else "unknot",
+        ),
         grasp=None,
     )
 

@@ -121,3 +121,16 @@ def test_preempting_a_running_action_cancels_it(make_services):
 def test_unknown_tree_lists_the_available_ones():
     with pytest.raises(ValueError, match="available trees: untangle"):
         create_tree("knit", load_config())
+
+
+def test_fake_knot_is_untied_only_by_the_heuristic_baseline(make_services):
+    fake = state()
+    fake.topology.heuristic_knots = (0,)  # the paper's rule sees a knot, the invariants see the unknot
+    for rule, expected in (("invariants", ["separation"]), ("heuristic", ["dilation", "separation"])):
+        keys.reset_blackboard()
+        services = make_services(ScriptedPerception(endpoints=[[(1, 1)]], states=[fake, fake, state(), state()]))
+        config = load_config(overrides={"perception": {"knot_rule": rule}, "session": {"max_cycles": 5}})
+        tree = py_trees.trees.BehaviourTree(create_tree("untangle", config))
+        tree.setup(services=services)
+        assert tick_until_done(tree, period_s=0.001, max_ticks=2000) == Status.SUCCESS
+        assert services.manipulation.calls == expected
