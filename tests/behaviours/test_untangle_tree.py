@@ -128,7 +128,7 @@ def test_fake_knot_is_untied_only_by_the_heuristic_baseline(make_services):
     fake.topology.heuristic_knots = (0,)  # the paper's rule sees a knot, the invariants see the unknot
     for rule, expected in (("invariants", ["separation"]), ("heuristic", ["dilation", "separation"])):
         keys.reset_blackboard()
-        services = make_services(ScriptedPerception(endpoints=[[(1, 1)]], states=[fake, fake, state(), state()]))
+        services = make_services(ScriptedPerception(endpoints=[[(1, 1)]], states=[fake, state(), state()]))
         config = load_config(overrides={"perception": {"knot_rule": rule}, "session": {"max_cycles": 5}})
         tree = py_trees.trees.BehaviourTree(create_tree("untangle", config))
         tree.setup(services=services)
