@@ -31,15 +31,18 @@ def make_backend(config: AppConfig, printer=print) -> Backend:
 def _sim_backend(config: AppConfig, printer) -> Backend:
     from hardware.sim.backend import make_sim_backend
     from hardware.sim.ground_truth import ground_truth
-    from hardware.sim.scenes import TIERS, build_scene_world, generate_valid_scene
+    from hardware.sim.scenes import TIERS, SceneRejected, generate_valid_world, scene_config
 
     tier, seed = config.session.scene, config.session.seed
     if tier not in TIERS:
         raise SessionSetupError(f"unknown scene tier {tier!r}; known tiers: {', '.join(TIERS)}")
     printer(f"building scene {tier} seed {seed} ...")
-    scene = generate_valid_scene(tier, seed, config)
-    world = build_scene_world(scene, config)
-    sim = make_sim_backend(config, world, seed=seed)
+    try:
+        valid = generate_valid_world(tier, seed, config)
+    except SceneRejected as rejected:
+        raise SessionSetupError(f"no valid {tier} scene for seed {seed}: {rejected}") from None
+    scene = valid.scene
+    sim = make_sim_backend(scene_config(scene, config), valid.world, seed=seed)
     printer(f"scene: {scene.description} (closure: {', '.join(scene.expected)})")
 
     def unknotted() -> bool:

@@ -69,10 +69,15 @@ def arc_lengths(points: np.ndarray) -> np.ndarray:
 
 
 def resample_by_arc(points: np.ndarray, spacing: float) -> np.ndarray:
-    """Points at equal arc-length steps (the last one exactly at the end), at most `spacing` apart."""
-    arc = arc_lengths(points)
-    count = max(1, int(np.ceil(arc[-1] / spacing)))
-    targets = np.linspace(0.0, arc[-1], count + 1)
+    """Points at equal steps of plane arc length (x, y; the last one exactly at the end), at most
+    `spacing` apart. Further columns (attributes riding along the curve) are interpolated too."""
+    return resample_steps(points, max(1, int(np.ceil(arc_lengths(points[:, :2])[-1] / spacing))))
+
+
+def resample_steps(points: np.ndarray, steps: int) -> np.ndarray:
+    """`steps + 1` points at equal steps of plane arc length, first and last kept."""
+    arc = arc_lengths(points[:, :2])
+    targets = np.linspace(0.0, arc[-1], steps + 1)
     return np.column_stack([np.interp(targets, arc, points[:, axis]) for axis in range(points.shape[1])])
 
 

@@ -2,8 +2,9 @@
 vertex chain of each cable with semi-planar heights.
 
 Heights: every cable lies at z = radius except where it is the over strand of a crossing, where it
-rises smoothly to about 3 radii, so strands touch but never interpenetrate at the start and
-self-collision keeps the order while the cable settles. Which strand is over comes from the
+rises smoothly to about 3 radii (2.2 radii above the under strand's centre), so the strands
+nearly touch but never interpenetrate at the start and self-collision keeps the order while the
+cable settles. Which strand is over comes from the
 template's layer marks that ride along with the shape; a crossing the template did not plan is
 allowed only between different cables (a cable dropped later lies on top) and must then be
 well separated from the others and not too shallow.
@@ -14,12 +15,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hardware.sim.scenes.curves import ChainCrossing, arc_lengths, chain_crossings, end_directions, resample_by_arc, rotation
+from hardware.sim.scenes.curves import ChainCrossing, arc_lengths, chain_crossings, end_directions, resample_by_arc, resample_steps, rotation
 from hardware.sim.scenes.templates import geometry
 from hardware.sim.world import resample_equal_chords
 
-OVER_LIFT_RADII = 2.0  # the over strand's centre sits this many radii above the under strand's
+OVER_LIFT_RADII = 2.2  # the over strand's centre sits this many radii above the under strand's (a margin over 2)
 MIN_GAP_RADII = 1.9  # smallest height gap accepted at a crossing before settling
+MAX_LIFT_RADII = 3.2  # largest lift (radii above a cable lying on the table), where lifts crowd
 MIN_CROSSING_ANGLE_DEG = 30.0  # for unplanned crossings between cables
 MIN_SEPARATION_DIAMETERS = 3.0  # unplanned crossings keep this far from every other crossing
 DENSE_SPACING_M = 0.0025  # the assembled cable is resampled this fine before the vertex chain
@@ -44,10 +46,20 @@ class Shape:
 
 @dataclass(frozen=True, eq=False)
 class DenseCable:
-    """A whole cable as a fine 2D polyline in the table frame, with its layer marks."""
+    """A whole cable as a fine 2D polyline in the table frame, with its layer marks and the arc
+    range (metres from its start) its knot strand occupies, if any."""
 
     points_m: np.ndarray
     layers: np.ndarray
+    knot_span_m: tuple[float, float] | None = None
+
+
+@dataclass(frozen=True, eq=False)
+class LaidCables:
+    """The simulator's vertex chains and, per cable, the vertex range of its knot strand."""
+
+    chains_m: list[np.ndarray]
+    knot_spans: list[tuple[int, int] | None]
 
 
 def knot_shape(key: str, size_m: float, mirror: bool) -> Shape:
@@ -116,25 +128,35 @@ def disc(points: np.ndarray) -> tuple[np.ndarray, float]:
     return centre, float(np.linalg.norm(points - centre, axis=1).max())
 
 
-def dense_cable(tail_before: np.ndarray, strand: np.ndarray, layers: np.ndarray, tail_after: np.ndarray) -> DenseCable:
-    """Tail grown from the strand's start (reversed here), the strand, the tail from its end."""
+def dense_cable(tail_before: np.ndarray, strand: np.ndarray, layers: np.ndarray, tail_after: np.ndarray, span_margin_m: float) -> DenseCable:
+    """Tail grown from the strand's start (reversed here), the strand, the tail from its end.
+
+    The knot span reaches `span_margin_m` into each tail, so no crossing sits near its ends.
+    """
     before = tail_before[::-1][:-1]
     after = tail_after[1:]
     points = np.vstack([before, strand, after])
     marks = np.concatenate([np.zeros(len(before)), layers, np.zeros(len(after))])
-    return DenseCable(points, marks)
+    arc = arc_lengths(points)
+    first, last = arc[len(before)] - span_margin_m, arc[len(before) + len(strand) - 1] + span_margin_m
+    return DenseCable(points, marks, (float(max(first, 0.0)), float(min(last, arc[-1]))))
 
 
 def vertex_chains(
-    cables: list[DenseCable], segments: int, radius_m: float, drop_rank: list[int], planned_crossings: int
-) -> list[np.ndarray]:
-    """Each cable as the simulator's (segments + 1, 3) equal-chord chain with crossing heights.
+    cables: list[DenseCable], segments: int, radius_m: float, drop_rank: list[int], planned_crossings: int, lengths_m: list[float]
+) -> LaidCables:
+    """Each cable as the simulator's (segments + 1, 3) equal-chord chain with crossing heights,
+    its chords summing to `lengths_m` (the simulated cable's length). The dense cables must be
+    a few per cent longer: lifts and chords cutting tight bends change the length, and the end
+    farther from a crossing is trimmed to match.
 
     Raises LayoutFailed if the chain does not keep exactly the planned crossings with a clear
     order, or an unplanned crossing between cables is too shallow or too close to another.
     """
     fine = [_fine(cable) for cable in cables]
-    chains = [resample_equal_chords(np.column_stack([f.points_m, np.zeros(len(f.points_m))]), segments)[:, :2] for f in fine]
+    # Equal arc steps stand in for the final chords while crossings are sorted out (cheaper, and
+    # the same crossings at this resolution; the final chain is checked again below).
+    chains = [resample_steps(f.points_m, segments) for f in fine]
     positions = [_arc_positions(f.points_m, chain) for f, chain in zip(fine, chains)]
     crossings = chain_crossings(chains)
     over_a, planned = [], []
@@ -154,14 +176,79 @@ def vertex_chains(
     if sum(planned) != planned_crossings:
         raise LayoutFailed(f"{sum(planned)} knot crossings survived resampling, {planned_crossings} planned")
     _check_unplanned(chains, crossings, planned, radius_m)
-    heights = _heights(chains, crossings, over_a, radius_m)
-    return [np.column_stack([chain, z]) for chain, z in zip(chains, heights)]
+    chord = [float(np.linalg.norm(c[1] - c[0])) for c in chains]
+    visits = [_visit_arcs(c, a_on_top, positions) for c, a_on_top in zip(crossings, over_a)]
+    heights = _heights([arc_lengths(f.points_m) for f in fine], visits, chord, radius_m)
+    # The simulator takes equal chords in 3D: resample the lifted curve itself, so vertices and
+    # lifts stay where the crossings are; a second pass makes up what the chords cut off.
+    laid = []
+    for k, (f, z, length) in enumerate(zip(fine, heights, lengths_m)):
+        curve = np.column_stack([f.points_m, z])
+        visit_arcs = [s for v, is_planned in zip(visits, planned) if is_planned for c, s in v if c == k]
+        shortfall = length - _chord_sum(resample_steps(_trimmed(curve, visit_arcs, length), segments))
+        laid.append(resample_equal_chords(_trimmed(curve, visit_arcs, length + shortfall), segments))
+    # Trimming may drop a tail's crossings with other cables, never a knot's.
+    if not planned_crossings <= len(chain_crossings([c[:, :2] for c in laid])) <= len(crossings):
+        raise LayoutFailed("the lifted chain does not keep the planned crossings")
+    _check_gaps(laid, radius_m)
+    spans = [_vertex_span(cable.knot_span_m, _arc_positions(f.points_m, c[:, :2])) for cable, f, c in zip(cables, fine, laid)]
+    return LaidCables(laid, spans)
+
+
+def _chord_sum(chain_m: np.ndarray) -> float:
+    return float(np.linalg.norm(np.diff(chain_m, axis=0), axis=1).sum())
+
+
+def _trimmed(curve_m: np.ndarray, visit_arcs_m: list[float], length_m: float) -> np.ndarray:
+    """The 3D curve cut to `length_m`, shortening the end with the longer stretch free of knot
+    crossings (`visit_arcs_m`)."""
+    plane = arc_lengths(curve_m[:, :2])
+    excess = arc_lengths(curve_m)[-1] - length_m
+    if excess < 0:
+        raise LayoutFailed(f"cable is {-excess:.3f} m too short for its lifts and chords")
+    first, last = (min(visit_arcs_m), max(visit_arcs_m)) if visit_arcs_m else (plane[-1] / 2, plane[-1] / 2)
+    keep_start = plane[-1] - last > first
+    room = plane[-1] - last if keep_start else first
+    if excess > room - 0.1:
+        raise LayoutFailed(f"no crossing-free end to give back {excess:.3f} m of lift")
+    at = plane[-1] - excess if keep_start else excess
+    point = np.array([np.interp(at, plane, curve_m[:, axis]) for axis in range(3)])
+    cut = int(np.searchsorted(plane, at))
+    return np.vstack([curve_m[:cut], point]) if keep_start else np.vstack([point, curve_m[cut:]])
+
+
+def _visit_arcs(c: ChainCrossing, a_on_top: bool, positions: list[np.ndarray]) -> tuple[tuple[int, float], tuple[int, float]]:
+    """(cable, arc length) of the over visit, then of the under visit."""
+    visit_a = (c.chain_a, _arc_at(positions[c.chain_a], c.segment_a, c.t_a))
+    visit_b = (c.chain_b, _arc_at(positions[c.chain_b], c.segment_b, c.t_b))
+    return (visit_a, visit_b) if a_on_top else (visit_b, visit_a)
+
+
+def _arc_at(positions: np.ndarray, segment: int, t: float) -> float:
+    return float(positions[segment] + t * (positions[segment + 1] - positions[segment]))
+
+
+def _check_gaps(chains_m: list[np.ndarray], radius_m: float) -> None:
+    for c in chain_crossings([chain[:, :2] for chain in chains_m]):
+        a, b = chains_m[c.chain_a], chains_m[c.chain_b]
+        gap = abs(a[c.segment_a, 2] + c.t_a * (a[c.segment_a + 1, 2] - a[c.segment_a, 2]) - b[c.segment_b, 2] - c.t_b * (b[c.segment_b + 1, 2] - b[c.segment_b, 2]))
+        if gap < MIN_GAP_RADII * radius_m:
+            raise LayoutFailed(f"crossing at {c.xy} has strands only {gap / radius_m:.2f} radii apart")
+
+
+def _vertex_span(span_m: tuple[float, float] | None, vertex_arcs: np.ndarray) -> tuple[int, int] | None:
+    """First and last vertex at or inside the knot strand's arc range."""
+    if span_m is None:
+        return None
+    inside = np.nonzero((vertex_arcs >= span_m[0]) & (vertex_arcs <= span_m[1]))[0]
+    return int(max(inside[0] - 1, 0)), int(min(inside[-1] + 1, len(vertex_arcs) - 1))
 
 
 def _fine(cable: DenseCable) -> DenseCable:
-    points = resample_by_arc(cable.points_m, DENSE_SPACING_M)
-    nearest = np.searchsorted(arc_lengths(cable.points_m), arc_lengths(points) * arc_lengths(cable.points_m)[-1] / arc_lengths(points)[-1])
-    return DenseCable(points, cable.layers[np.clip(nearest, 0, len(cable.layers) - 1)])
+    """Evenly spaced copy; a layer mark counts where the interpolated mark is at least 1/2."""
+    both = resample_by_arc(np.column_stack([cable.points_m, cable.layers]), DENSE_SPACING_M)
+    marks = np.where(np.abs(both[:, 2]) >= 0.5, np.sign(both[:, 2]), 0.0)
+    return DenseCable(both[:, :2], marks)
 
 
 def _arc_positions(dense: np.ndarray, chain: np.ndarray) -> np.ndarray:
@@ -183,9 +270,11 @@ def _arc_positions(dense: np.ndarray, chain: np.ndarray) -> np.ndarray:
 
 
 def _layer_at(cable: DenseCable, positions: np.ndarray, segment: int, t: float) -> int:
+    """The layer mark where the chain's segment passes, via the vertices' arc positions."""
     arc = positions[segment] + t * (positions[segment + 1] - positions[segment])
-    index = int(np.clip(round(arc / DENSE_SPACING_M), 0, len(cable.layers) - 1))
-    return int(np.sign(cable.layers[index]))
+    step = arc_lengths(cable.points_m[:2])[-1]
+    index = int(np.clip(round(arc / step), 0, len(cable.layers) - 1))
+    return int(cable.layers[index])
 
 
 def _check_unplanned(chains, crossings: list[ChainCrossing], planned: list[bool], radius_m: float) -> None:
@@ -205,29 +294,35 @@ def _check_unplanned(chains, crossings: list[ChainCrossing], planned: list[bool]
             raise LayoutFailed(f"crossing of cables {c.chain_a} and {c.chain_b} at {c.xy} is too close to another")
 
 
-def _heights(chains, crossings: list[ChainCrossing], over_a: list[bool], radius_m: float) -> list[np.ndarray]:
-    """Lift each over strand around its crossing; raise lifts where a nearby lift raised the under strand."""
-    chord = [float(np.linalg.norm(c[1] - c[0])) for c in chains]
-    visits = []
-    for c, a_on_top in zip(crossings, over_a):
-        top = (c.chain_a, c.segment_a + c.t_a) if a_on_top else (c.chain_b, c.segment_b + c.t_b)
-        bottom = (c.chain_b, c.segment_b + c.t_b) if a_on_top else (c.chain_a, c.segment_a + c.t_a)
-        visits.append((top, bottom))
+def _heights(arcs: list[np.ndarray], visits, chord_m: list[float], radius_m: float) -> list[np.ndarray]:
+    """Heights along each fine curve: a lift around every over visit, raised where a nearby lift
+    also raised the under strand, until every crossing has its strands the lift apart.
+
+    The gap is judged as the simulator's straight chords will see it: the worst over where the
+    chord's two vertices might fall around the crossing (lowest over, highest under). Lifts stop
+    at MAX_LIFT_RADII; what is still short then fails the final gap check.
+    """
     amplitude = np.full(len(visits), OVER_LIFT_RADII * radius_m)
+    target = OVER_LIFT_RADII * radius_m
     for _ in range(4):
-        heights = [np.full(len(chain), radius_m) for chain in chains]
-        for (top, _), lift in zip(visits, amplitude):
-            chain, position = top
-            distance = np.abs(np.arange(len(chains[chain])) - position) * chord[chain]
-            heights[chain] = np.maximum(heights[chain], radius_m + lift * _profile(distance, chord[chain], radius_m))
-        gaps = np.array([_height(heights, top) - _height(heights, bottom) for top, bottom in visits])
-        short = gaps < OVER_LIFT_RADII * radius_m - 0.05 * radius_m
+        heights = [np.full(len(arc), radius_m) for arc in arcs]
+        for ((cable, s), _), lift in zip(visits, amplitude):
+            profile = _profile(np.abs(arcs[cable] - s), chord_m[cable], radius_m)
+            heights[cable] = np.maximum(heights[cable], radius_m + lift * profile)
+        gaps = np.array(
+            [_on_chord(heights[c], arcs[c], s, chord_m[c]).min() - _on_chord(heights[d], arcs[d], u, chord_m[d]).max() for (c, s), (d, u) in visits]
+        )
+        short = gaps < target - 0.05 * radius_m
         if not short.any():
-            return heights
-        amplitude[short] += OVER_LIFT_RADII * radius_m - gaps[short]
-    if gaps.min(initial=np.inf) < MIN_GAP_RADII * radius_m:
-        raise LayoutFailed(f"crossing heights {gaps.min() / radius_m:.2f} radii apart: crossings too close along a strand")
+            break
+        amplitude[short] = np.minimum(amplitude[short] + target - gaps[short], MAX_LIFT_RADII * radius_m)
     return heights
+
+
+def _on_chord(heights: np.ndarray, arc: np.ndarray, at_m: float, chord_m: float) -> np.ndarray:
+    """Height at `at_m` read off a straight chord whose vertices sit anywhere around it."""
+    t = np.linspace(0.0, 1.0, 9)
+    return (1 - t) * np.interp(at_m - t * chord_m, arc, heights) + t * np.interp(at_m + (1 - t) * chord_m, arc, heights)
 
 
 def _profile(distance_m: np.ndarray, chord_m: float, radius_m: float) -> np.ndarray:
@@ -235,13 +330,6 @@ def _profile(distance_m: np.ndarray, chord_m: float, radius_m: float) -> np.ndar
     plateau = 0.5 * chord_m + 0.5 * radius_m
     shoulder = np.clip((distance_m - plateau) / chord_m, 0.0, 1.0)
     return np.cos(0.5 * np.pi * shoulder) ** 2
-
-
-def _height(heights: list[np.ndarray], visit: tuple[int, float]) -> float:
-    chain, position = visit
-    k = min(int(position), len(heights[chain]) - 2)
-    t = position - k
-    return float((1 - t) * heights[chain][k] + t * heights[chain][k + 1])
 
 
 def _hermite(p0, p1, m0, m1, spacing_m: float) -> np.ndarray:

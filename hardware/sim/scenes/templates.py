@@ -21,10 +21,12 @@ tests recompute it. Names ignore chirality (a knot and its mirror share a name):
   reduces by one crossing).
 - linked_overhand: two overhands in series whose neighbouring lobes are interlinked, 8
   crossings; closure 8_15 (prime: the linked lobes do not split into 3_1 # 3_1).
-- fake_*: the shapes above with crossings swapped so the closure is the unknot 0_1; the paper's
-  rule (`heuristic_knots`) still reports a knot for fake_figure_eight, fake_overhand_honda,
-  fake_figure_eight_honda and fake_bowline read from the start; fake_overhand is an R2-cancellable
-  overlap and twisted_loop a run of R1 kinks, both of which the rule's cancellation removes.
+- fake_*: the shapes above with crossings swapped so the closure is the unknot 0_1; read from
+  the start, the paper's rule (`heuristic_knots`) still reports a knot for fake_figure_eight,
+  fake_overhand_honda, fake_figure_eight_honda and fake_bowline; fake_overhand is an
+  R2-cancellable overlap and fake_linked_overhand two such overlaps linked, which the rule's
+  cancellation removes. (A loop of R1 kinks was tried and dropped: the simulated rod, which
+  has no torsional stiffness, flips the kinks open while settling.)
 
 Two-cable bends: each strand alone closes to the unknot; the knot lives in the join. `joined`
 is the closure of strand 0 followed by strand 1 (reversed when `join_reversed`), joined by an arc
@@ -41,19 +43,25 @@ above everything, with the last end closed back to the first the same way:
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
 
 from hardware.sim.scenes.curves import ChainCrossing, arc_lengths, chain_crossings, smooth_through
 
-SPACING = 0.004  # dense curve spacing, in units of the template's diameter
+SPACING = 0.02  # dense curve spacing, in control-point units (knots are ~5 units across)
 LAYER_REACH = 0.4  # a visit's layer mark covers this share of the gap to its nearest neighbour visit
 
 
 @dataclass(frozen=True, eq=False)
 class KnotTemplate:
+    """A knot shape as written down: control points, crossing order and the computed closures.
+
+    `joined`/`join_reversed` only for two-strand bends (see the module docstring); `flips` lists
+    crossings (first-visit order) whose order is swapped after `over` is applied.
+    """
+
     key: str
     name: str
     controls: tuple[np.ndarray, ...]  # per strand, (K, 2) control points, any scale
@@ -62,7 +70,7 @@ class KnotTemplate:
     flips: tuple[int, ...] = ()
     joined: str | None = None
     join_reversed: bool = False
-    strand_names: tuple[str, ...] = field(default=())
+    strand_names: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True, eq=False)
@@ -123,11 +131,6 @@ _BOWLINE_WORKING = [
 _LINKED_OVERHAND = np.vstack(
     [[[-3.2, -2.6], [-2.0, -2.3]], _TREFOIL_CORE[::-1], [[2.0, -2.3], [2.6, -2.3]], _TREFOIL_CORE[::-1] + [4.6, 0.0], [[6.6, -2.3], [7.8, -2.6]]]
 )
-_TWISTED_LOOP = [
-    (-3.0, 0.0), (-2.0, 0.0), (-1.2, 0.5), (-1.4, 1.2), (-2.0, 0.9), (-1.7, 0.2), (-0.6, -0.2),
-    (0.2, 0.3), (0.0, 1.0), (-0.6, 0.7), (-0.3, 0.0), (0.8, -0.3), (1.6, 0.2), (1.4, 0.9),
-    (0.8, 0.6), (1.1, -0.1), (2.2, -0.2), (3.2, 0.0),
-]
 _SQUARE_A = [
     (-2.9, 1.1), (-2.2, 1.1), (-1.0, 1.1), (0.5, 1.1), (1.45, 0.95), (1.85, 0.0), (1.45, -0.95),
     (0.5, -1.1), (-1.0, -1.1), (-2.2, -1.1), (-2.9, -1.1),
@@ -168,7 +171,7 @@ _ALL = (
     _template(
         "fake_bowline", "fake bowline", [_BOWLINE_STANDING + _BOWLINE_EYE + _BOWLINE_WORKING], "UOUOOUU", ["0_1"], flips=(6,)
     ),
-    _template("twisted_loop", "twisted loop (R1 kinks)", [_TWISTED_LOOP], "alternating", ["0_1"]),
+    _template("fake_linked_overhand", "fake linked overhand", [_LINKED_OVERHAND], "alternating", ["0_1"], flips=(0, 6)),
     _template(
         "square_knot", "square knot", [_SQUARE_A, _SQUARE_B], "OUOOUO", ["0_1", "0_1"],
         joined="3_1#3_1", join_reversed=True, strand_names=("bight A", "bight B"),
@@ -194,17 +197,29 @@ def template(key: str) -> KnotTemplate:
 
 @lru_cache(maxsize=None)
 def geometry(key: str) -> TemplateGeometry:
-    """The template's dense strands scaled to unit diameter, with crossings and layer marks."""
+    """The template's dense strands scaled so its knot is 1 across, with crossings and layer marks.
+
+    "Across" is the diameter of the knot itself: each strand from its first crossing to its last
+    (the lead-in and lead-out stubs do not count).
+    """
     spec = template(key)
-    raw = [smooth_through(c, 0.02) for c in spec.controls]
-    diameter = _diameter(np.vstack(raw))
-    strands = tuple(smooth_through(c / diameter, SPACING) for c in spec.controls)
+    raw = [smooth_through(c, SPACING) for c in spec.controls]
+    diameter = _diameter(np.vstack(_knot_parts(raw, chain_crossings(raw))))
+    strands = tuple(s / diameter for s in raw)
     crossings = tuple(chain_crossings(strands))
     first_over = _first_over(spec, crossings)
     layers, gap = _layers(strands, crossings, first_over)
     for array in (*strands, *layers):
         array.setflags(write=False)
     return TemplateGeometry(strands, crossings, first_over, layers, gap)
+
+
+def _knot_parts(strands: list[np.ndarray], crossings: list[ChainCrossing]) -> list[np.ndarray]:
+    parts = []
+    for k, strand in enumerate(strands):
+        segments = [c.segment_a for c in crossings if c.chain_a == k] + [c.segment_b for c in crossings if c.chain_b == k]
+        parts.append(strand[min(segments) : max(segments) + 2] if segments else strand)
+    return parts
 
 
 def _diameter(points: np.ndarray) -> float:
