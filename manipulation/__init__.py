@@ -1,1 +1,33 @@
 """Manipulation primitives as validated plans in workspace coordinates, executed through `hardware`."""
+from manipulation.execution import ExecutionResult, execute
+from manipulation.grasp_poses import GraspPose, grasp_pose
+from manipulation.plans import Grasp, Home, Plan, PlanFailure, Release, Step, Waypoint
+from manipulation.primitives import (
+    plan_cage_pinch_dilation,
+    plan_endpoint_separation,
+    plan_exposure,
+    plan_perturbation,
+    plan_pick_and_place,
+)
+from manipulation.validation import check_clearance, validate
+
+__all__ = [
+    "ExecutionResult",
+    "Grasp",
+    "GraspPose",
+    "Home",
+    "Plan",
+    "PlanFailure",
+    "Release",
+    "Step",
+    "Waypoint",
+    "check_clearance",
+    "execute",
+    "grasp_pose",
+    "plan_cage_pinch_dilation",
+    "plan_endpoint_separation",
+    "plan_exposure",
+    "plan_perturbation",
+    "plan_pick_and_place",
+    "validate",
+]

@@ -60,8 +60,9 @@ class SimRobot(BimanualRobot):
         check_arm(arm)
         if self.world.attachment(arm) is None:
             return
-        self.world.detach(arm)
+        # the fingers open over grasp_seconds while still holding, so the cable comes to rest first
         self._wait(self.config.grasp_seconds)
+        self.world.detach(arm)
 
     def home(self) -> None:
         """Open both grippers, then park them above their bases, outside the camera's view."""

@@ -1,0 +1,420 @@
+"""The untangling primitives (SGTM 2.0 / HANDLOOM) as planners: observation pixels -> a validated Plan.
+
+Each planner is a pure function of pixels, the observation (depth, for grasp heights and
+clearance), the workspace and the robot limits; it returns a `Plan` that has passed `validate`, or
+a `PlanFailure` saying why none exists. Nothing here moves a robot.
+
+Every plan picks from above (approach `lift_height_m` over the grasp, descend, close), does its
+motion, lowers the cable, opens, retreats upward and homes, so the next picture is unobstructed.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from config import RobotConfig
+from hardware.interfaces import ARMS, Arm, GraspMode, GripperTarget, HardwareError, Observation
+from hardware.workspace import Workspace
+from manipulation.grasp_poses import (
+    GraspPose,
+    arc_lengths_px,
+    as_trace,
+    cable_mask,
+    cable_pixels_near,
+    grasp_pose,
+    point_at_arc,
+    project_onto_trace,
+)
+from manipulation.plans import Grasp, Home, Plan, PlanFailure, Release, Step, Waypoint
+from manipulation.validation import check_clearance, validate
+
+MAX_DILATION_M = 0.57  # SGTM's longest cage-pinch pull
+MIN_DILATION_M = 0.05  # a full dilation pulls at least as far as a partial one
+PARTIAL_DILATION_M = 0.05  # the partial dilation's fixed separation
+MIN_EFFECTIVE_PULL_M = 0.02  # a dilation the reach cuts shorter than this would not move the knot
+DILATION_HEIGHT_M = 0.05  # the grippers pull apart this high, so the knot slides over the table
+WIGGLE_STAGES = 4  # a wiggling pull zig-zags sideways this many times on its way
+WIGGLE_M = 0.01  # by this much either side of the pull line
+SEPARATION_HEIGHT_M = 0.4  # endpoint separation lifts this high (capped below the workspace ceiling) ...
+SEPARATION_MARGIN_M = 0.05  # ... and holds the ends this far inside the visible area's sides
+SPAN_SLACK_FRACTION = 0.8  # lifted ends keep apart at most this share of what the cable's length allows
+EXPOSURE_PULL_M = 0.35  # an exposure move drags the cable this far toward the centre ...
+EXPOSURE_PULL_FRACTION = 0.8  # ... or this fraction of the way there, whichever is shorter
+LOW_LIFT_M = 0.03  # exposure and perturbation lift only this high: little cable hangs, slides and whips
+PERTURBATION_HALF_SIDE_M = 0.05  # the random offset is uniform in a 10 cm x 10 cm square
+PERTURBATION_DRAWS = 50  # offsets drawn before giving up on a square with no reachable point
+ENDPOINT_INSET_M = 0.02  # endpoint grasps close this far in from the tip, so the fingers catch cable
+PLACE_HEIGHT_M = 0.004  # the gripper opens at about the height of a lying cable's centre, so it is set down, not dropped
+CABLE_SEARCH_PX = 6.0  # a grasp pixel must have cable this close
+MAX_GRASP_SLIDE_M = 0.04  # a dilation or exposure grasp with no room may move this far along the trace ...
+SLIDE_STEP_PX = 2.0  # ... trying points this far apart, nearest first
+
+
+def plan_cage_pinch_dilation(
+    observation: Observation,
+    workspace: Workspace,
+    *,
+    pinch_px,
+    cage_px,
+    trace_px: np.ndarray,
+    robot_config: RobotConfig,
+    partial: bool = False,
+    wiggle: bool = False,
+) -> Plan | PlanFailure:
+    """Pinch one point, cage the other, pull them apart along the line joining them, put down.
+
+    A full dilation pulls the grippers apart by the trace length between the two points (at least
+    `MIN_DILATION_M`, at most `MAX_DILATION_M`, less where the reach or the workspace ends); a
+    partial one by `PARTIAL_DILATION_M`.
+    """
+    trace = as_trace(trace_px)
+    picks, at_px = {}, {}
+    for role, xy_px, mode in (("pinch", pinch_px, GraspMode.PINCH), ("cage", cage_px, GraspMode.CAGE)):
+        found = _grasp_along_trace(observation, workspace, xy_px, trace, mode)
+        if isinstance(found, PlanFailure):
+            return PlanFailure(found.reason, f"{role}: {found.message}")
+        picks[role], at_px[role] = found
+    pinch, cage = picks["pinch"], picks["cage"]
+    apart = np.subtract(pinch.position_m[:2], cage.position_m[:2])
+    if np.linalg.norm(apart) < 1e-3:
+        return PlanFailure("degenerate_input", "the pinch and cage points coincide")
+    direction = {"pinch": apart / np.linalg.norm(apart), "cage": -apart / np.linalg.norm(apart)}
+    arms = _arms_by_x({"pinch": pinch.position_m, "cage": cage.position_m})
+    trace_between_m = abs(project_onto_trace(trace, at_px["pinch"])[1] - project_onto_trace(trace, at_px["cage"])[1]) / workspace.px_per_m
+    wanted_m = PARTIAL_DILATION_M if partial else float(np.clip(trace_between_m, MIN_DILATION_M, MAX_DILATION_M))
+    start = {role: (*picks[role].position_m[:2], DILATION_HEIGHT_M) for role in picks}
+    room = {role: _room_along(workspace, arms[role], start[role], direction[role], wanted_m) for role in picks}
+    share = _share_pull(wanted_m, room["pinch"], room["cage"])
+    if share["pinch"] + share["cage"] < MIN_EFFECTIVE_PULL_M:
+        return PlanFailure("unreachable", f"the grippers can separate only {share['pinch'] + share['cage']:.3f} m along the pull line")
+    def at(role: str, fraction: float, sway_m: np.ndarray) -> GripperTarget:
+        xy = np.add(start[role][:2], direction[role] * share[role] * fraction) + sway_m
+        return _target(arms[role], xy, DILATION_HEIGHT_M, picks[role].yaw_rad)
+
+    stages = WIGGLE_STAGES if wiggle else 1
+    side = np.array([-direction["pinch"][1], direction["pinch"][0]])
+    pull = []
+    for stage in range(1, stages + 1):
+        sway = WIGGLE_M * (1 if stage % 2 else -1) * side if stage < stages else np.zeros(2)
+        pull.append(Waypoint((at("pinch", stage / stages, sway), at("cage", stage / stages, sway)), f"pull {stage}/{stages}"))
+    ends = [(t.arm, t.position_m[:2], t.yaw_rad) for t in pull[-1].targets]
+    steps = (
+        *_pick_steps(workspace, robot_config, [(arms["pinch"], pinch, GraspMode.PINCH), (arms["cage"], cage, GraspMode.CAGE)]),
+        Waypoint((at("pinch", 0.0, np.zeros(2)), at("cage", 0.0, np.zeros(2))), "lift"),
+        *pull,
+        *_put_down_steps(workspace, robot_config, ends),
+    )
+    parameters = {
+        "pinch_arm": arms["pinch"],
+        "cage_arm": arms["cage"],
+        "trace_between_m": trace_between_m,
+        "wanted_m": wanted_m,
+        "pull_m": share["pinch"] + share["cage"],
+        "partial": partial,
+        "pinch_px": tuple(float(v) for v in at_px["pinch"]),
+        "cage_px": tuple(float(v) for v in at_px["cage"]),
+    }
+    return _checked(Plan("partial_dilation" if partial else "cage_pinch_dilation", steps, workspace, robot_config, parameters))
+
+
+def plan_endpoint_separation(
+    observation: Observation,
+    workspace: Workspace,
+    *,
+    endpoints_px,
+    robot_config: RobotConfig,
+    cable_length_m: float | None = None,
+) -> Plan | PlanFailure:
+    """Pinch both ends, pull them apart and up (the hanging cable sheds loops), lay it down inside the view.
+
+    The ends go to mirror points left and right of the workspace centre, as far apart as the
+    reach and the view allow; with `cable_length_m` known, also short enough that the lifted
+    cable never pulls taut (`SPAN_SLACK_FRACTION`).
+    """
+    ends_px = np.asarray(endpoints_px, dtype=float)
+    if ends_px.shape != (2, 2):
+        raise ValueError(f"endpoints_px must be two pixels, shape (2, 2), got {ends_px.shape}")
+    picks = []
+    for index, tip_px in enumerate(ends_px):
+        pick = _endpoint_grasp(observation, workspace, tip_px)
+        if isinstance(pick, PlanFailure):
+            return PlanFailure(pick.reason, f"endpoint {index}: {pick.message}")
+        picks.append(pick)
+    arms = _arms_by_x({0: picks[0].position_m, 1: picks[1].position_m})
+    by_arm = {arms[i]: picks[i] for i in (0, 1)}
+    height_m = min(SEPARATION_HEIGHT_M, workspace.max_height_m - PLACE_HEIGHT_M)
+    half_span_m = _widest_half_span(workspace, height_m)
+    if half_span_m is None:
+        return PlanFailure("unreachable", "no symmetric pair of points across the workspace centre is within both arms' reach")
+    if cable_length_m is not None:
+        if cable_length_m <= 0:
+            raise ValueError(f"cable_length_m must be positive, got {cable_length_m}")
+        height_m = min(height_m, SPAN_SLACK_FRACTION * cable_length_m / 4)
+        half_span_m = min(half_span_m, SPAN_SLACK_FRACTION * (cable_length_m / 2 - height_m))
+        if half_span_m <= float(np.linalg.norm(np.subtract(picks[0].position_m[:2], picks[1].position_m[:2]))) / 2:
+            return PlanFailure("degenerate_input", f"a {cable_length_m:.2f} m cable has no room to pull its ends farther apart")
+    spread = {"left": (-half_span_m, 0.0), "right": (half_span_m, 0.0)}
+    steps = (
+        *_pick_steps(workspace, robot_config, [(arm, by_arm[arm], GraspMode.PINCH) for arm in ARMS]),
+        Waypoint(tuple(_target(arm, by_arm[arm].position_m[:2], _lift_z(workspace, robot_config, by_arm[arm]), by_arm[arm].yaw_rad) for arm in ARMS), "lift"),
+        Waypoint(tuple(_target(arm, spread[arm], height_m, by_arm[arm].yaw_rad) for arm in ARMS), "pull apart and up"),
+        *_put_down_steps(workspace, robot_config, [(arm, spread[arm], by_arm[arm].yaw_rad) for arm in ARMS]),
+    )
+    parameters = {"half_span_m": half_span_m, "height_m": height_m, "left_grasp_m": by_arm["left"].position_m, "right_grasp_m": by_arm["right"].position_m}
+    return _checked(Plan("endpoint_separation", steps, workspace, robot_config, parameters))
+
+
+def plan_exposure(
+    observation: Observation,
+    workspace: Workspace,
+    *,
+    exit_px,
+    robot_config: RobotConfig,
+    trace_px: np.ndarray | None = None,
+) -> Plan | PlanFailure:
+    """Pinch the cable where the trace leaves the image and drag it toward the workspace centre.
+
+    With `trace_px`, a crowded exit point slides along the trace to the nearest one with room.
+    """
+    if trace_px is None:
+        pick = _grasp(observation, workspace, exit_px, None)
+    else:
+        found = _grasp_along_trace(observation, workspace, exit_px, as_trace(trace_px), GraspMode.PINCH)
+        pick = found if isinstance(found, PlanFailure) else found[0]
+    if isinstance(pick, PlanFailure):
+        return pick
+    arm = _nearest_reaching_arm(workspace, [pick.position_m])
+    start = np.asarray(pick.position_m[:2])
+    to_centre = -start
+    distance = float(np.linalg.norm(to_centre))
+    if distance < 1e-3:
+        return PlanFailure("degenerate_input", "the exit point is at the workspace centre already")
+    pull_m = min(EXPOSURE_PULL_M, EXPOSURE_PULL_FRACTION * distance)
+    end = start + to_centre / distance * pull_m
+    steps = (
+        *_pick_steps(workspace, robot_config, [(arm, pick, GraspMode.PINCH)]),
+        Waypoint((_target(arm, start, LOW_LIFT_M, pick.yaw_rad),), "lift"),
+        Waypoint((_target(arm, end, LOW_LIFT_M, pick.yaw_rad),), "drag toward centre"),
+        *_put_down_steps(workspace, robot_config, [(arm, end, pick.yaw_rad)]),
+    )
+    return _checked(Plan("exposure", steps, workspace, robot_config, {"arm": arm, "pull_m": pull_m, "grasp_m": pick.position_m}))
+
+
+def plan_perturbation(
+    observation: Observation,
+    workspace: Workspace,
+    *,
+    endpoint_px,
+    rng: np.random.Generator,
+    robot_config: RobotConfig,
+) -> Plan | PlanFailure:
+    """Pinch near an endpoint, lift, shift by a uniform random offset in a 10 cm square, put down.
+
+    Offsets whose target the arm cannot reach are redrawn, so the offset stays uniform over the
+    reachable part of the square.
+    """
+    pick = _endpoint_grasp(observation, workspace, np.asarray(endpoint_px, dtype=float))
+    if isinstance(pick, PlanFailure):
+        return pick
+    arm = _nearest_reaching_arm(workspace, [pick.position_m])
+    start = np.asarray(pick.position_m[:2])
+    for _ in range(PERTURBATION_DRAWS):
+        offset = rng.uniform(-PERTURBATION_HALF_SIDE_M, PERTURBATION_HALF_SIDE_M, size=2)
+        if _allowed(workspace, _target(arm, start + offset, LOW_LIFT_M, pick.yaw_rad)):
+            break
+    else:
+        return PlanFailure("unreachable", f"no offset in the 10 cm square around {_fmt(start, 3)} m is reachable by the {arm} arm")
+    steps = (
+        *_pick_steps(workspace, robot_config, [(arm, pick, GraspMode.PINCH)]),
+        Waypoint((_target(arm, start, LOW_LIFT_M, pick.yaw_rad),), "lift"),
+        Waypoint((_target(arm, start + offset, LOW_LIFT_M, pick.yaw_rad),), "shift"),
+        *_put_down_steps(workspace, robot_config, [(arm, start + offset, pick.yaw_rad)]),
+    )
+    parameters = {"arm": arm, "offset_m": (float(offset[0]), float(offset[1])), "grasp_m": pick.position_m}
+    return _checked(Plan("perturbation", steps, workspace, robot_config, parameters))
+
+
+def plan_pick_and_place(
+    observation: Observation,
+    workspace: Workspace,
+    *,
+    pick_px,
+    place_px,
+    robot_config: RobotConfig,
+    arm: Arm | None = None,
+    trace_px: np.ndarray | None = None,
+) -> Plan | PlanFailure:
+    """Pinch the cable at one pixel and put it down at another (knot tying from demonstrations)."""
+    pick = _grasp(observation, workspace, pick_px, None if trace_px is None else as_trace(trace_px))
+    if isinstance(pick, PlanFailure):
+        return pick
+    place_xy_px = np.asarray(place_px, dtype=float)
+    if place_xy_px.shape != (2,) or not np.isfinite(place_xy_px).all():
+        raise ValueError(f"place_px must be one pixel (x, y), got {place_px!r}")
+    place_m = workspace.pixel_to_table(place_xy_px[None])[0]
+    if arm is None:
+        arm = _nearest_reaching_arm(workspace, [pick.position_m, place_m])
+    elif arm not in ARMS:
+        raise ValueError(f"arm must be one of {ARMS} or None, got {arm!r}")
+    lift_z = _lift_z(workspace, robot_config, pick)
+    steps = (
+        *_pick_steps(workspace, robot_config, [(arm, pick, GraspMode.PINCH)]),
+        Waypoint((_target(arm, place_m[:2], lift_z, pick.yaw_rad),), "carry"),
+        *_put_down_steps(workspace, robot_config, [(arm, place_m[:2], pick.yaw_rad)]),
+    )
+    parameters = {"arm": arm, "grasp_m": pick.position_m, "place_m": tuple(float(v) for v in place_m[:2])}
+    return _checked(Plan("pick_and_place", steps, workspace, robot_config, parameters))
+
+
+def _grasp(
+    observation: Observation, workspace: Workspace, xy_px, trace: np.ndarray | None, mode: GraspMode = GraspMode.PINCH
+) -> GraspPose | PlanFailure:
+    """A grasp pose at a pixel that must show cable with room for the gripper closing there in `mode`."""
+    xy = np.asarray(xy_px, dtype=float).reshape(-1)
+    if xy.shape != (2,) or not np.isfinite(xy).all():
+        raise ValueError(f"a grasp pixel must be two finite numbers (x, y), got {xy_px!r}")
+    if not workspace.in_image(xy)[0]:
+        return PlanFailure("outside_workspace", f"pixel {_fmt(xy, 1)} is outside the image")
+    if len(cable_pixels_near(cable_mask(observation, workspace), xy, CABLE_SEARCH_PX)) == 0:
+        return PlanFailure("degenerate_input", f"no cable within {CABLE_SEARCH_PX} px of {_fmt(xy, 1)}")
+    try:
+        pose = grasp_pose(observation, workspace, xy, trace)
+    except ValueError as error:
+        return PlanFailure("degenerate_input", str(error))
+    return check_clearance(observation, workspace, xy, pose.yaw_rad, trace, mode) or pose
+
+
+def _grasp_along_trace(
+    observation: Observation, workspace: Workspace, xy_px, trace: np.ndarray, mode: GraspMode
+) -> tuple[GraspPose, np.ndarray] | PlanFailure:
+    """A grasp at `xy_px`, or, if the gripper has no room there, at the nearest trace point within
+    `MAX_GRASP_SLIDE_M` of arc that has: the paper steps along the trace the same way when its
+    chosen point is not graspable, and only the planner knows the gripper's footprint."""
+    xy = np.asarray(xy_px, dtype=float).reshape(-1)
+    first = _grasp(observation, workspace, xy, trace, mode)
+    if not (isinstance(first, PlanFailure) and first.reason == "no_clearance"):
+        return first if isinstance(first, PlanFailure) else (first, xy)
+    arc = arc_lengths_px(trace)
+    start = project_onto_trace(trace, xy)[1]
+    for shift in np.arange(SLIDE_STEP_PX, MAX_GRASP_SLIDE_M * workspace.px_per_m + 1e-9, SLIDE_STEP_PX):
+        for s in (start + shift, start - shift):
+            if 0.0 <= s <= arc[-1]:
+                candidate = point_at_arc(trace, arc, s)
+                if workspace.in_image(candidate)[0]:
+                    pose = _grasp(observation, workspace, candidate, trace, mode)
+                    if isinstance(pose, GraspPose):
+                        return pose, candidate
+    return PlanFailure(first.reason, f"{first.message}; no room within {MAX_GRASP_SLIDE_M * 100:.0f} cm along the trace either")
+
+
+def _endpoint_grasp(observation: Observation, workspace: Workspace, tip_px: np.ndarray) -> GraspPose | PlanFailure:
+    """Grasp `ENDPOINT_INSET_M` in from a cable tip, on the cable (the tip itself slips out of the fingers)."""
+    tip = np.asarray(tip_px, dtype=float).reshape(-1)
+    if tip.shape != (2,) or not np.isfinite(tip).all():
+        raise ValueError(f"an endpoint must be one pixel (x, y), got {tip_px!r}")
+    if not workspace.in_image(tip)[0]:
+        return PlanFailure("outside_workspace", f"endpoint {_fmt(tip, 1)} is outside the image")
+    mask = cable_mask(observation, workspace)
+    inset_px = ENDPOINT_INSET_M * workspace.px_per_m
+    near = cable_pixels_near(mask, tip, inset_px)
+    if len(near) == 0:
+        return PlanFailure("degenerate_input", f"no cable within {inset_px:.0f} px of endpoint {_fmt(tip, 1)}")
+    inward = near.mean(axis=0) - tip
+    aim = tip + inward / np.linalg.norm(inward) * inset_px if np.linalg.norm(inward) > 1.0 else tip
+    candidates = cable_pixels_near(mask, tip, 2 * inset_px)
+    grasp_px = candidates[np.argmin(np.linalg.norm(candidates - aim, axis=1))]
+    return _grasp(observation, workspace, grasp_px, None)
+
+
+def _pick_steps(workspace: Workspace, robot_config: RobotConfig, picks: list[tuple[Arm, GraspPose, GraspMode]]) -> tuple[Step, ...]:
+    """Approach above each grasp together, descend together, then close each gripper."""
+    above = Waypoint(tuple(_target(arm, pose.position_m[:2], _lift_z(workspace, robot_config, pose), pose.yaw_rad) for arm, pose, _ in picks), "approach")
+    at = Waypoint(tuple(GripperTarget(arm, pose.position_m, pose.yaw_rad) for arm, pose, _ in picks), "descend")
+    return (above, at, *(Grasp(arm, mode) for arm, _, mode in picks))
+
+
+def _put_down_steps(workspace: Workspace, robot_config: RobotConfig, places: list[tuple[Arm, np.ndarray, float]]) -> tuple[Step, ...]:
+    """Lower to just over the table, open, retreat straight up, go home."""
+    retreat_z = min(PLACE_HEIGHT_M + robot_config.lift_height_m, workspace.max_height_m)
+    return (
+        Waypoint(tuple(_target(arm, xy, PLACE_HEIGHT_M, yaw) for arm, xy, yaw in places), "lower"),
+        *(Release(arm) for arm, _, _ in places),
+        Waypoint(tuple(_target(arm, xy, retreat_z, yaw) for arm, xy, yaw in places), "retreat"),
+        Home(),
+    )
+
+
+def _target(arm: Arm, xy_m, z_m: float, yaw_rad: float) -> GripperTarget:
+    return GripperTarget(arm, (float(xy_m[0]), float(xy_m[1]), float(z_m)), float(yaw_rad))
+
+
+def _lift_z(workspace: Workspace, robot_config: RobotConfig, pose: GraspPose) -> float:
+    return min(pose.position_m[2] + robot_config.lift_height_m, workspace.max_height_m)
+
+
+def _arms_by_x(points_m: dict) -> dict:
+    """Two roles -> arms: the left arm takes the point with the smaller x, so the arms never cross."""
+    first, second = sorted(points_m, key=lambda role: points_m[role][0])
+    return {first: "left", second: "right"}
+
+
+def _nearest_reaching_arm(workspace: Workspace, points_m: list) -> Arm:
+    """The arm whose base is nearest the first point among those reaching every point (nearest overall if none does)."""
+
+    def distance(arm: Arm) -> float:
+        return float(np.hypot(*np.subtract(points_m[0][:2], workspace.arm_bases_m[arm])))
+
+    reaching = [arm for arm in ARMS if all(workspace.reaches(arm, p) for p in points_m)]
+    return min(reaching or ARMS, key=distance)
+
+
+def _allowed(workspace: Workspace, target: GripperTarget) -> bool:
+    try:
+        workspace.check_target(target)
+    except HardwareError:
+        return False
+    return True
+
+
+def _room_along(workspace: Workspace, arm: Arm, start_m, direction: np.ndarray, limit_m: float) -> float:
+    """How far the gripper can move from `start_m` along `direction` within the workspace and its reach.
+
+    The allowed region (a rectangle cut by a disc) is convex, so bisection finds its boundary.
+    """
+    def allowed(distance_m: float) -> bool:
+        xy = np.asarray(start_m[:2]) + direction * distance_m
+        return _allowed(workspace, _target(arm, xy, start_m[2], 0.0))
+
+    if not allowed(0.0):
+        return 0.0
+    if allowed(limit_m):
+        return limit_m
+    lo, hi = 0.0, limit_m
+    for _ in range(30):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if allowed(mid) else (lo, mid)
+    return lo
+
+
+def _share_pull(wanted_m: float, room_pinch_m: float, room_cage_m: float) -> dict:
+    """Split a separation between the grippers: half each, the rest to whichever has room left."""
+    pinch = min(wanted_m / 2, room_pinch_m)
+    cage = min(wanted_m - pinch, room_cage_m)
+    pinch = min(wanted_m - cage, room_pinch_m)
+    return {"pinch": pinch, "cage": cage}
+
+
+def _widest_half_span(workspace: Workspace, height_m: float) -> float | None:
+    """Largest a with (-a, 0) reachable by the left arm and (a, 0) by the right, inside the side margins."""
+    limit = workspace.visible_size_m[0] / 2 - SEPARATION_MARGIN_M
+    room_left = _room_along(workspace, "left", (0.0, 0.0, height_m), np.array([-1.0, 0.0]), limit)
+    room_right = _room_along(workspace, "right", (0.0, 0.0, height_m), np.array([1.0, 0.0]), limit)
+    span = min(room_left, room_right)
+    return span if span > 0 else None
+
+
+def _fmt(values, digits: int) -> str:
+    return "(" + ", ".join(f"{float(v):.{digits}f}" for v in values) + ")"
+
+
+def _checked(plan: Plan) -> Plan | PlanFailure:
+    return validate(plan, plan.workspace, plan.robot_config) or plan
