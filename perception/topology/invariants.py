@@ -31,15 +31,24 @@ class Invariants:
 
 def compute_invariants(pd: Sequence[Sequence[int]]) -> Invariants:
     """Simplify with spherogram ('global'), then HFK (genus, fibered, Alexander) and a name."""
+    return _named(*_floer(pd))
+
+
+def _floer(pd: Sequence[Sequence[int]]):
+    """The expensive part, safe in a forked worker: simplification and knot Floer homology."""
     knot = spherogram.Link([tuple(crossing) for crossing in pd])
     knot.simplify("global")
-    floer = floer_summary(knot)
+    return knot.PD_code(), floer_summary(knot)
+
+
+def _named(simplified_pd, floer) -> Invariants:
+    """Naming runs in this process: its census look-up needs this process's census thread."""
     return Invariants(
         genus=floer.genus,
         fibered=floer.fibered,
-        crossings_simplified=len(knot.crossings),
+        crossings_simplified=len(simplified_pd),
         alexander=floer.alexander,
-        name=knot_name(knot),
+        name=knot_name(spherogram.Link([tuple(c) for c in simplified_pd]) if simplified_pd else spherogram.Link([])),
     )
 
 
@@ -69,12 +78,12 @@ def invariants_within(pd: Sequence[Sequence[int]], time_limit_s: float) -> Invar
         receiver.close()
     if not succeeded:
         raise payload
-    return payload
+    return _named(*payload)
 
 
 def _work(pd: Sequence[Sequence[int]], sender: Connection) -> None:
     try:
-        sender.send((True, compute_invariants(pd)))
+        sender.send((True, _floer(pd)))
     except Exception as error:  # re-raised in the parent, which owns error handling
         sender.send((False, error))
     finally:

@@ -1,7 +1,13 @@
-"""Names for knots: SnapPy's census look-up for hyperbolic summands, a torus-knot table otherwise."""
+"""Names for knots: SnapPy's census look-up for hyperbolic summands, a torus-knot table otherwise.
+
+SnapPy must be imported on the main thread, and its census lives in SQLite connections that only
+that thread may use. Off the main thread (a session's worker), hyperbolic summands therefore get
+no census name (None); the torus-knot table and every invariant still work there.
+"""
 from __future__ import annotations
 
 import re
+import threading
 
 import snappy  # noqa: F401  (registers Link.exterior with spherogram)
 import spherogram
@@ -39,9 +45,14 @@ def knot_name(knot: spherogram.Link) -> str | None:
     return "#".join(sorted(names, key=_table_order))
 
 
-def _prime_name(knot: spherogram.Link) -> str | None:
+def _census(knot: spherogram.Link) -> tuple[list[str], str]:
     exterior = knot.exterior()
-    candidates = [str(manifold) for manifold in exterior.identify()]
+    on_main_thread = threading.current_thread() is threading.main_thread()
+    return [str(manifold) for manifold in exterior.identify()] if on_main_thread else [], exterior.solution_type()
+
+
+def _prime_name(knot: spherogram.Link) -> str | None:
+    candidates, solution_type = _census(knot)
     for candidate in candidates:
         match = _ROLFSEN.match(candidate)
         if match and int(match.group(1)) <= 10:
@@ -50,7 +61,7 @@ def _prime_name(knot: spherogram.Link) -> str | None:
         match = _HOSTE_THISTLETHWAITE.match(candidate)
         if match:
             return match.group(1)
-    if exterior.solution_type() == "all tetrahedra positively oriented":
+    if solution_type == "all tetrahedra positively oriented":
         return None
     return _TORUS_KNOTS.get(floer_summary(knot).alexander)
 

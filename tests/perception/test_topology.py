@@ -400,3 +400,15 @@ def test_classifier_flags_match_heights_and_flipping_them_mirrors_the_code():
     flipped = gauss_code_from_crossings(points, crossings, [not f for f in flags])
     assert [(v.crossing_id, not v.over, -v.sign) for v in flipped] == list(from_heights.code)
     assert all(v.xy == from_heights.crossings[v.crossing_id].xy for v in from_heights)
+
+
+def test_analysis_off_the_main_thread_still_decides_knottedness():
+    """Sessions analyse on worker threads, where SnapPy's census cannot be read."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    figure_eight = [(0, True, -1), (1, False, -1), (2, True, 1), (3, False, 1), (1, True, -1), (0, False, -1), (3, True, 1), (2, False, 1)]
+    on_main = analyze(figure_eight)
+    with ThreadPoolExecutor(1) as worker:
+        off_main = worker.submit(analyze, figure_eight).result()
+    assert on_main.name == "4_1"
+    assert (off_main.knotted, off_main.genus) == (True, 1)
