@@ -8,7 +8,7 @@ import numpy as np
 import py_trees
 from py_trees.common import Status
 
-from app.backends import Backend, make_backend
+from app.backends import Backend, SessionSetupError, make_backend
 from app.record import SessionRecord
 from app.wiring import make_services
 from behaviours import keys
@@ -43,7 +43,12 @@ def run_session(config: AppConfig, *, step_mode: bool = False, printer=print) ->
     record.write_json("config.json", asdict(config))
     started = time.monotonic()
     printer(f"session record: {record.folder}")
-    backend = make_backend(config, printer=printer)
+    try:
+        backend = make_backend(config, printer=printer)
+    except SessionSetupError as error:
+        record.event("setup_failed", message=str(error))
+        record.close()
+        raise
     services = make_services(config, backend, record)
     keys.reset_blackboard()
     tree = py_trees.trees.BehaviourTree(create_tree(session.tree, config))

@@ -1,0 +1,43 @@
+"""A short simulated session leaves a complete record and exits by what it concluded."""
+import json
+
+import pytest
+
+from app.main import main, parse_args
+
+
+@pytest.mark.slow
+def test_short_session_records_events_pictures_snapshots_and_summary(tmp_path, capsys):
+    code = main(["--scene", "C1", "--seed", "1", "--out", str(tmp_path), "--max-minutes", "0.25", "--snapshots", "changes"])
+    printed = capsys.readouterr().out
+    (folder,) = tmp_path.iterdir()
+    summary = json.loads((folder / "summary.json").read_text())
+    for key in ("untangled", "ground_truth_unknotted", "actions", "robot_seconds", "wall_seconds", "result"):
+        assert key in summary
+    assert code == (0 if summary["untangled"] else 1)
+    assert summary["ground_truth_unknotted"] is False  # a C1 knot cannot be untied in 15 s
+    events = [json.loads(line) for line in (folder / "events.jsonl").read_text().splitlines()]
+    assert events[0]["type"] == "session_start" and events[-1]["type"] == "session_end"
+    assert any(e["type"] == "state" for e in events)
+    assert list((folder / "observations").glob("*.png")) and list((folder / "overlays").glob("*.png"))
+    assert (folder / "tree.png").stat().st_size > 0
+    snapshots = (folder / "snapshots.txt").read_text()
+    assert "Untangling Session" in snapshots and "Untangling Session" in printed
+
+
+def test_bad_config_file_is_reported_without_a_traceback(tmp_path, capsys):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("robot:\n  speed_m_per_s: 3.0\n")
+    assert main(["--config", str(bad), "--out", str(tmp_path)]) == 2
+    error = capsys.readouterr().err
+    assert "robot.speed_m_per_s" in error and "Traceback" not in error
+
+
+def test_unknown_scene_tier_is_named(tmp_path, capsys):
+    assert main(["--scene", "Z9", "--out", str(tmp_path)]) == 2
+    assert "Z9" in capsys.readouterr().err
+
+
+def test_command_line_covers_the_session_options():
+    args = parse_args(["--tree", "untangle", "--backend", "sim", "--scene", "D2", "--seed", "4", "--max-minutes", "3", "--snapshots", "none", "--step"])
+    assert (args.tree, args.backend, args.scene, args.seed, args.max_minutes, args.snapshots, args.step) == ("untangle", "sim", "D2", 4, 3.0, "none", True)
