@@ -1,0 +1,111 @@
+"""Loading the committed models and running them on crops from `perception.tracing.crops`.
+
+Checkpoints are read with `torch.load(weights_only=True)`: plain tensors and containers only, so a
+checkpoint cannot run code. Models are cached per file; nothing is ever downloaded.
+"""
+from __future__ import annotations
+
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from perception.learning.models import ModelConfig, OverUnderNet, TracerUNet
+from perception.learning.training import CHECKPOINT_VERSION
+from perception.tracing.crops import CROSSING_CHANNELS, TRACER_CHANNELS, TracerCrop
+
+MODELS_DIR = Path(__file__).resolve().parents[1] / "models"
+DEFAULT_TRACER = MODELS_DIR / "tracer.pt"
+DEFAULT_OVERUNDER = MODELS_DIR / "overunder.pt"
+
+
+class CheckpointError(ValueError):
+    """A model file is missing, unreadable, of another kind or of another checkpoint version."""
+
+
+class TracerModel:
+    """Next-point heatmaps for tracer crops (same 64 x 64 frame as the crop)."""
+
+    def __init__(self, network: TracerUNet, checkpoint: dict, path: Path):
+        self.network, self.checkpoint, self.path = network.eval(), checkpoint, path
+        spec = checkpoint["sample_spec"]
+        self.crop_px = int(spec["crop_px"])
+        self.history_points = int(spec["history_points"])  # trace points the crop should be cut from
+        self.step_px = float(spec["step_px"])
+
+    def predict(self, crop: TracerCrop) -> np.ndarray:
+        """(crop_px, crop_px) float32 probabilities; pixel (r, c) is crop point (x=c, y=r)."""
+        return self.predict_batch(crop.array[None])[0]
+
+    def predict_batch(self, arrays: np.ndarray) -> np.ndarray:
+        arrays = np.asarray(arrays, np.float32)
+        if arrays.ndim != 4 or arrays.shape[1:] != (TRACER_CHANNELS, self.crop_px, self.crop_px):
+            raise ValueError(f"tracer input must be (B, {TRACER_CHANNELS}, {self.crop_px}, {self.crop_px}), "
+                             f"got {arrays.shape}")
+        with torch.inference_mode():
+            return torch.sigmoid(self.network(torch.from_numpy(arrays)))[:, 0].numpy()
+
+
+class OverUnderModel:
+    """P(over) for crossing crops, the validation-chosen threshold and the paper's confidence."""
+
+    def __init__(self, network: OverUnderNet, checkpoint: dict, path: Path):
+        self.network, self.checkpoint, self.path = network.eval(), checkpoint, path
+        self.threshold = float(checkpoint["threshold"])
+        self.crop_px = int(checkpoint["sample_spec"]["crossing_crop_px"])
+
+    def probability_over(self, batch: np.ndarray) -> np.ndarray:
+        """(B,) float32 probability that each crop's segment of interest is the over strand."""
+        batch = np.asarray(batch, np.float32)
+        if batch.ndim != 4 or batch.shape[1:] != (CROSSING_CHANNELS, self.crop_px, self.crop_px):
+            raise ValueError(f"classifier input must be (B, {CROSSING_CHANNELS}, {self.crop_px}, {self.crop_px}), "
+                             f"got {batch.shape}")
+        with torch.inference_mode():
+            return torch.sigmoid(self.network(torch.from_numpy(batch))).numpy()
+
+    def is_over(self, p: np.ndarray) -> np.ndarray:
+        return np.asarray(p) >= self.threshold
+
+    def confidence(self, p: np.ndarray) -> np.ndarray:
+        """The paper's 0.5-1 scale: over 0.5 + 0.5 (p - t)/(1 - t), under 0.5 + 0.5 (t - p)/t."""
+        p, t = np.asarray(p, np.float64), self.threshold
+        return np.where(p >= t, 0.5 + 0.5 * (p - t) / (1 - t), 0.5 + 0.5 * (t - p) / t)
+
+
+def load_tracer(path: str | Path | None = None) -> TracerModel:
+    """The tracer (the committed default if `path` is None), cached per resolved file."""
+    return _load(Path(path or DEFAULT_TRACER).resolve(), "tracer")
+
+
+def load_overunder(path: str | Path | None = None) -> OverUnderModel:
+    return _load(Path(path or DEFAULT_OVERUNDER).resolve(), "overunder")
+
+
+def read_checkpoint(path: Path, kind: str) -> dict:
+    if not path.is_file():
+        raise CheckpointError(f"{kind} checkpoint {path} does not exist; see perception/models/README.md "
+                              "for the commands that make it")
+    try:
+        checkpoint = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as error:  # torch raises many kinds for a damaged file
+        raise CheckpointError(f"{kind} checkpoint {path} cannot be read ({type(error).__name__}: {error})") from error
+    if not isinstance(checkpoint, dict) or checkpoint.get("kind") != kind:
+        found = checkpoint.get("kind") if isinstance(checkpoint, dict) else type(checkpoint).__name__
+        raise CheckpointError(f"{path} holds a {found!r} checkpoint, not {kind!r}")
+    if checkpoint.get("checkpoint_version") != CHECKPOINT_VERSION:
+        raise CheckpointError(f"{path} has checkpoint version {checkpoint.get('checkpoint_version')}; "
+                              f"this code reads version {CHECKPOINT_VERSION}")
+    return checkpoint
+
+
+@lru_cache(maxsize=8)
+def _load(path: Path, kind: str) -> TracerModel | OverUnderModel:
+    checkpoint = read_checkpoint(path, kind)
+    config = ModelConfig.from_dict(checkpoint["model_config"])
+    network = TracerUNet(config) if kind == "tracer" else OverUnderNet(config)
+    try:
+        network.load_state_dict(checkpoint["state_dict"])
+    except (RuntimeError, KeyError) as error:
+        raise CheckpointError(f"{path}: weights do not fit the stored {kind} model config ({error})") from error
+    return TracerModel(network, checkpoint, path) if kind == "tracer" else OverUnderModel(network, checkpoint, path)

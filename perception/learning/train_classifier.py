@@ -1,0 +1,123 @@
+"""Train the over/under classifier; choose its threshold on the validation split.
+
+    python -m perception.learning.train_classifier --data data/synth --val-data data/synth-val \\
+        --out perception/models/overunder.pt --epochs 6
+
+Each epoch ends with a validation pass; the epoch with the best validation accuracy (at its own
+best threshold) is kept. The threshold is swept over [0.05, 0.95] in steps of 0.01 as the paper
+did, and stored in the checkpoint with the paper's confidence rule.
+"""
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch.nn import functional as F
+from tqdm import tqdm
+
+from perception.learning.dataset import SynthDataset
+from perception.learning.models import CLASSIFIER_CONFIGS, OverUnderNet, parameter_count
+from perception.learning.samples import CrossingSamples, SampleSpec, crossing_sample_set
+from perception.learning.training import augmented_batches, command_line, data_record, save_checkpoint, seed_everything
+
+THRESHOLDS = np.round(np.arange(0.05, 0.951, 0.01), 2)
+CONFIDENCE_RULE = "over: 0.5 + 0.5 (p - t) / (1 - t); under: 0.5 + 0.5 (t - p) / t"
+_GREY = 2
+
+
+def choose_threshold(p_over: np.ndarray, over: np.ndarray) -> tuple[float, float]:
+    """(threshold, accuracy): the sweep's most accurate threshold, ties going to the one nearest 0.5."""
+    accuracy = np.array([np.mean((p_over >= t) == over) for t in THRESHOLDS])
+    best = np.flatnonzero(accuracy >= accuracy.max() - 1e-12)
+    pick = best[np.argmin(np.abs(THRESHOLDS[best] - 0.5))]
+    return float(THRESHOLDS[pick]), float(accuracy[pick])
+
+
+def predict(model: OverUnderNet, samples: CrossingSamples, batch: int, seed: int) -> np.ndarray:
+    """P(over) for every sample, augmentation drawn from a fixed seed."""
+    model.eval()
+    out = []
+    with torch.inference_mode():
+        for _, x in augmented_batches(samples.inputs, _GREY, batch, np.random.default_rng(seed), shuffle=False):
+            out.append(torch.sigmoid(model(x)).numpy())
+    return np.concatenate(out)
+
+
+def train(args: argparse.Namespace, command: str) -> dict:
+    rng = seed_everything(args.seed, args.threads)
+    spec = SampleSpec()
+    train_data, val_data = SynthDataset(args.data), SynthDataset(args.val_data)
+    train_images = min(len(train_data), args.images) if args.images else len(train_data)
+    val_images = min(len(val_data), args.val_images)
+    train_set = crossing_sample_set(train_data, range(train_images), args.seed, spec, "train samples")
+    val_set = crossing_sample_set(val_data, range(val_images), args.seed + 1, spec, "val samples")
+    model = OverUnderNet(CLASSIFIER_CONFIGS[args.model])
+    optimiser = torch.optim.AdamW(model.parameters(), lr=args.lr, weight_decay=1e-4)
+    steps = args.epochs * int(np.ceil(len(train_set) / args.batch))
+    schedule = torch.optim.lr_scheduler.OneCycleLR(optimiser, max_lr=args.lr, total_steps=steps, pct_start=0.15)
+    labels = torch.from_numpy(train_set.over.astype(np.float32))
+    print(f"{args.model} classifier: {parameter_count(model)} parameters; {len(train_set)} train / "
+          f"{len(val_set)} val samples ({train_set.over.mean():.2f} over)")
+    history, best, started = [], None, time.perf_counter()
+    for epoch in range(1, args.epochs + 1):
+        model.train()
+        bar = tqdm(augmented_batches(train_set.inputs, _GREY, args.batch, rng, shuffle=True),
+                   total=int(np.ceil(len(train_set) / args.batch)), desc=f"epoch {epoch}/{args.epochs}", unit="batch")
+        for index, x in bar:
+            loss = F.binary_cross_entropy_with_logits(model(x), labels[index])
+            optimiser.zero_grad(set_to_none=True)
+            loss.backward()
+            optimiser.step()
+            schedule.step()
+            bar.set_postfix(loss=f"{loss.item():.4f}")
+        p_over = predict(model, val_set, 512, args.seed + 2)
+        threshold, accuracy = choose_threshold(p_over, val_set.over)
+        val_loss = F.binary_cross_entropy(torch.from_numpy(p_over).clamp(1e-6, 1 - 1e-6),
+                                          torch.from_numpy(val_set.over.astype(np.float32))).item()
+        figures = {"epoch": epoch, "loss": val_loss, "accuracy": accuracy, "threshold": threshold,
+                   "accuracy_at_0.5": float(np.mean((p_over >= 0.5) == val_set.over)), "samples": len(val_set)}
+        history.append(figures)
+        print(f"epoch {epoch}: val loss {val_loss:.4f}, accuracy {accuracy:.4f} at threshold {threshold:.2f}")
+        training = {"command": command, "seed": args.seed, "epochs": args.epochs, "batch": args.batch, "lr": args.lr,
+                    "threads": args.threads, "train_samples": len(train_set),
+                    "seconds": round(time.perf_counter() - started, 1)}
+        data = {"train": data_record(train_data, train_images), "val": data_record(val_data, val_images)}
+        common = dict(kind="overunder", model=model, model_name=args.model, sample_spec=spec, training=training,
+                      data=data, threshold=threshold, confidence_rule=CONFIDENCE_RULE)
+        save_checkpoint(args.checkpoint_dir / f"overunder-epoch{epoch}.pt",
+                        validation={"history": history, "chosen": figures}, **common)
+        if best is None or accuracy > best["accuracy"]:
+            best = figures
+            save_checkpoint(args.out, validation={"history": history, "chosen": best}, **common)
+    return {"best": best, "history": history}
+
+
+def parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--data", type=Path, default=Path("data/synth"))
+    p.add_argument("--val-data", type=Path, default=Path("data/synth-val"))
+    p.add_argument("--out", type=Path, default=Path("perception/models/overunder.pt"))
+    p.add_argument("--checkpoint-dir", type=Path, default=Path("runs/train_classifier"))
+    p.add_argument("--epochs", type=int, default=6)
+    p.add_argument("--images", type=int, default=0, help="use only the first N training images (0: all)")
+    p.add_argument("--val-images", type=int, default=2000)
+    p.add_argument("--batch", type=int, default=64)
+    p.add_argument("--lr", type=float, default=2e-3)
+    p.add_argument("--model", choices=sorted(CLASSIFIER_CONFIGS), default="small")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--threads", type=int, default=2)
+    return p
+
+
+def main(argv: list[str] | None = None) -> dict:
+    args = parser().parse_args(argv)
+    if args.epochs < 1 or args.batch < 1:
+        raise SystemExit("--epochs and --batch must be positive")
+    return train(args, command_line("perception.learning.train_classifier", argv))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,132 @@
+"""Train the tracer UNet on synthetic data; keep the epoch with the best validation step accuracy.
+
+    python -m perception.learning.train_tracer --data data/synth --val-data data/synth-val \\
+        --out perception/models/tracer.pt --epochs 3
+
+Loss: pixelwise BCE against a Gaussian (sigma 2 px) at the next point, as the paper. Unlike the
+paper (Adam 1e-5 for 125 epochs on a GPU) we train on 2 CPU cores: AdamW with a one-cycle
+schedule reaches its accuracy in a few epochs. Step accuracy = heatmap argmax within 5 px.
+"""
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch.nn import functional as F
+from tqdm import tqdm
+
+from perception.learning.dataset import SynthDataset
+from perception.learning.models import TRACER_CONFIGS, TracerUNet, parameter_count
+from perception.learning.samples import SampleSpec, TracerSamples, tracer_sample_set
+from perception.learning.training import augmented_batches, command_line, data_record, save_checkpoint, seed_everything
+
+HIT_RADIUS_PX = 5.0
+_GREY = 1
+
+
+def heatmap_targets(targets_xy: torch.Tensor, crop_px: int, sigma_px: float) -> torch.Tensor:
+    """(B, 1, crop, crop) Gaussians at crop coordinates (x = column, y = row)."""
+    grid = torch.arange(crop_px, dtype=torch.float32)
+    dx = grid[None, None, :] - targets_xy[:, 0, None, None]
+    dy = grid[None, :, None] - targets_xy[:, 1, None, None]
+    return torch.exp(-(dx**2 + dy**2) / (2 * sigma_px**2))[:, None]
+
+
+def argmax_xy(heatmaps: torch.Tensor) -> torch.Tensor:
+    """(B, 2) crop coordinates (x = column, y = row) of each (B, 1, H, W) heatmap's peak."""
+    width = heatmaps.shape[-1]
+    flat = heatmaps.flatten(1).argmax(1)
+    return torch.stack([flat % width, flat // width], 1).float()
+
+
+def evaluate(model: TracerUNet, samples: TracerSamples, spec: SampleSpec, batch: int, seed: int) -> dict:
+    """Validation loss and step accuracy, with augmentation drawn from a fixed seed."""
+    model.eval()
+    rng, losses, hits, errors = np.random.default_rng(seed), [], [], []
+    with torch.inference_mode():
+        for index, x in augmented_batches(samples.inputs, _GREY, batch, rng, shuffle=False):
+            target = torch.from_numpy(samples.targets_xy[index])
+            logits = model(x)
+            losses.append(F.binary_cross_entropy_with_logits(logits, heatmap_targets(target, spec.crop_px,
+                                                                                        spec.label_sigma_px)).item() * len(index))
+            error = torch.linalg.norm(argmax_xy(logits) - target, dim=1)
+            errors.append(error.numpy())
+    error = np.concatenate(errors)
+    return {"loss": float(np.sum(losses) / len(samples)), "step_accuracy": float(np.mean(error <= HIT_RADIUS_PX)),
+            "median_error_px": float(np.median(error)), "samples": len(samples)}
+
+
+def train(args: argparse.Namespace, command: str) -> dict:
+    rng = seed_everything(args.seed, args.threads)
+    spec = SampleSpec()
+    train_data, val_data = SynthDataset(args.data), SynthDataset(args.val_data)
+    train_images = min(len(train_data), args.images) if args.images else len(train_data)
+    per_image = int(np.ceil(args.train_samples / train_images))
+    train_set = tracer_sample_set(train_data, range(train_images), per_image, args.seed, spec, "train samples")
+    val_images = min(len(val_data), max(1, args.val_samples // 4))
+    val_set = tracer_sample_set(val_data, range(val_images), 4, args.seed + 1, spec, "val samples")
+    model = TracerUNet(TRACER_CONFIGS[args.model])
+    optimiser = torch.optim.AdamW(model.parameters(), lr=args.lr, weight_decay=1e-4)
+    steps = args.epochs * int(np.ceil(len(train_set) / args.batch))
+    schedule = torch.optim.lr_scheduler.OneCycleLR(optimiser, max_lr=args.lr, total_steps=steps, pct_start=0.15)
+    print(f"{args.model} tracer: {parameter_count(model)} parameters; {len(train_set)} train / {len(val_set)} val samples")
+    history, best, started = [], None, time.perf_counter()
+    for epoch in range(1, args.epochs + 1):
+        model.train()
+        bar = tqdm(augmented_batches(train_set.inputs, _GREY, args.batch, rng, shuffle=True),
+                   total=int(np.ceil(len(train_set) / args.batch)), desc=f"epoch {epoch}/{args.epochs}", unit="batch")
+        for index, x in bar:
+            target = heatmap_targets(torch.from_numpy(train_set.targets_xy[index]), spec.crop_px, spec.label_sigma_px)
+            loss = F.binary_cross_entropy_with_logits(model(x), target)
+            optimiser.zero_grad(set_to_none=True)
+            loss.backward()
+            optimiser.step()
+            schedule.step()
+            bar.set_postfix(loss=f"{loss.item():.4f}")
+        figures = {"epoch": epoch, **evaluate(model, val_set, spec, 256, args.seed + 2)}
+        history.append(figures)
+        print(f"epoch {epoch}: val loss {figures['loss']:.4f}, step accuracy {figures['step_accuracy']:.3f}, "
+              f"median error {figures['median_error_px']:.2f} px")
+        training = {"command": command, "seed": args.seed, "epochs": args.epochs, "batch": args.batch, "lr": args.lr,
+                    "threads": args.threads, "train_samples": len(train_set),
+                    "seconds": round(time.perf_counter() - started, 1)}
+        data = {"train": data_record(train_data, train_images), "val": data_record(val_data, val_images)}
+        common = dict(kind="tracer", model=model, model_name=args.model, sample_spec=spec, training=training, data=data)
+        save_checkpoint(args.checkpoint_dir / f"tracer-epoch{epoch}.pt",
+                        validation={"history": history, "chosen": figures}, **common)
+        if best is None or figures["step_accuracy"] > best["step_accuracy"]:
+            best = figures
+            save_checkpoint(args.out, validation={"history": history, "chosen": best}, **common)
+    return {"best": best, "history": history}
+
+
+def parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--data", type=Path, default=Path("data/synth"))
+    p.add_argument("--val-data", type=Path, default=Path("data/synth-val"))
+    p.add_argument("--out", type=Path, default=Path("perception/models/tracer.pt"))
+    p.add_argument("--checkpoint-dir", type=Path, default=Path("runs/train_tracer"))
+    p.add_argument("--epochs", type=int, default=3)
+    p.add_argument("--train-samples", type=int, default=100_000)
+    p.add_argument("--images", type=int, default=0, help="use only the first N training images (0: all)")
+    p.add_argument("--val-samples", type=int, default=4000)
+    p.add_argument("--batch", type=int, default=64)
+    p.add_argument("--lr", type=float, default=2e-3)
+    p.add_argument("--model", choices=sorted(TRACER_CONFIGS), default="small")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--threads", type=int, default=2)
+    return p
+
+
+def main(argv: list[str] | None = None) -> dict:
+    args = parser().parse_args(argv)
+    if args.epochs < 1 or args.train_samples < 1 or args.batch < 1:
+        raise SystemExit("--epochs, --train-samples and --batch must be positive")
+    return train(args, command_line("perception.learning.train_tracer", argv))
+
+
+if __name__ == "__main__":
+    main()

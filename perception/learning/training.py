@@ -1,0 +1,79 @@
+"""What the two training CLIs share: seeding, batching with augmentation, checkpoint writing.
+
+A checkpoint is a plain dict (loadable with `torch.load(weights_only=True)`):
+  checkpoint_version, kind ("tracer" | "overunder"), model_name, model_config, state_dict,
+  sample_spec, training {command, seed, epochs, batch, lr, samples, seconds}, data {train, val},
+  validation {per-epoch figures and the chosen epoch's}, and for the classifier the threshold.
+"""
+from __future__ import annotations
+
+import dataclasses
+import random
+import shlex
+import sys
+from pathlib import Path
+from typing import Iterator
+
+import numpy as np
+import torch
+
+from perception.learning.dataset import SynthDataset
+from perception.learning.synth import augment
+
+CHECKPOINT_VERSION = 1
+
+
+def seed_everything(seed: int, threads: int) -> np.random.Generator:
+    """Fix every random source (and the thread count: results depend on it) for a reproducible run."""
+    random.seed(seed)
+    torch.manual_seed(seed)
+    torch.set_num_threads(threads)
+    return np.random.default_rng(seed)
+
+
+def augmented_batches(inputs: np.ndarray, grey_channel: int, batch: int, rng: np.random.Generator,
+                      *, shuffle: bool) -> Iterator[tuple[np.ndarray, torch.Tensor]]:
+    """(indices, float inputs) batches; the greyscale channel gets fresh `augment` noise each time."""
+    order = rng.permutation(len(inputs)) if shuffle else np.arange(len(inputs))
+    for start in range(0, len(order), batch):
+        index = np.sort(order[start : start + batch])
+        x = inputs[index].astype(np.float32) / 255.0
+        x[:, grey_channel] = augment(x[:, grey_channel], rng)
+        yield index, torch.from_numpy(x)
+
+
+def data_record(dataset: SynthDataset, used_images: int) -> dict:
+    manifest = dataset.manifest
+    return {
+        "path": str(dataset.directory),
+        "format_version": manifest["format_version"],
+        "images": manifest["images"],
+        "images_used": used_images,
+        "seed": manifest["shards"][0]["seed"][0] if manifest["shards"] else None,
+        "command": manifest["command"],
+    }
+
+
+def command_line(module: str, argv: list[str] | None) -> str:
+    """The reproducing command, as recorded in the checkpoint."""
+    return f"python -m {module} " + shlex.join(sys.argv[1:] if argv is None else argv)
+
+
+def save_checkpoint(path: Path, *, kind: str, model: torch.nn.Module, model_name: str, sample_spec, training: dict,
+                    data: dict, validation: dict, **extra) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    payload = {
+        "checkpoint_version": CHECKPOINT_VERSION,
+        "kind": kind,
+        "model_name": model_name,
+        "model_config": model.config.as_dict(),
+        "state_dict": {k: v.detach().cpu().clone() for k, v in model.state_dict().items()},
+        "sample_spec": dataclasses.asdict(sample_spec),
+        "training": training,
+        "data": data,
+        "validation": validation,
+        **extra,
+    }
+    temporary = path.with_suffix(path.suffix + ".tmp")
+    torch.save(payload, temporary)
+    temporary.replace(path)
