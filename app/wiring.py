@@ -13,7 +13,8 @@ from config import AppConfig
 from hardware.interfaces import Observation
 from hardware.workspace import Workspace
 
-_PARTIAL_SPAN_PX = 45.0  # pinch and cage this far apart along the trace, around where it retraced
+_GRASP_SEPARATION_MARGIN = 1.2  # cage and pinch points this much farther apart than the grippers must stay
+_PARTIAL_SPAN_MARGIN = 1.5  # a partial dilation's points lie this much farther apart along the trace
 
 
 def make_services(config: AppConfig, backend: Backend, record) -> Services:
@@ -49,6 +50,8 @@ class CablePerception:
             workspace=self.workspace,
             endpoints=list(endpoints_xy),
             topology_time_limit_s=self.config.perception.topology_time_limit_s,
+            knot_rule=self.config.perception.knot_rule,
+            min_grasp_separation_px=_GRASP_SEPARATION_MARGIN * self.config.robot.min_arm_separation_m * self.workspace.px_per_m,
         )
 
 
@@ -78,7 +81,8 @@ class CableManipulation:
         if state.grasp is not None:
             pinch_px, cage_px = state.grasp.pinch_px, state.grasp.cage_px
         elif partial:
-            pinch_px, cage_px = _around_trace_end(state.trace.points)
+            span_px = _PARTIAL_SPAN_MARGIN * self.config.robot.min_arm_separation_m * self.backend.workspace.px_per_m
+            pinch_px, cage_px = _around_trace_end(state.trace.points, span_px)
         else:
             raise JobFailed(FailureKind.PRECONDITION, "no_grasp_points", "a knot was found but no graspable cage-pinch points")
         plan = plan_cage_pinch_dilation(
@@ -124,10 +128,10 @@ class CableManipulation:
         return float(cols[pick]), float(rows[pick])
 
 
-def _around_trace_end(points: np.ndarray):
-    """Two trace points around where the trace looped back: the stretch a partial dilation loosens."""
+def _around_trace_end(points: np.ndarray, span_px: float):
+    """Two trace points `span_px` apart along the trace around where it looped back: the stretch a partial dilation loosens."""
     steps = np.linalg.norm(np.diff(points, axis=0), axis=1)
     from_end = np.concatenate([[0.0], np.cumsum(steps[::-1])])[::-1]
-    cage = int(np.argmin(np.abs(from_end - _PARTIAL_SPAN_PX * 0.5)))
-    pinch = int(np.argmin(np.abs(from_end - _PARTIAL_SPAN_PX * 1.5)))
+    cage = int(np.argmin(np.abs(from_end - span_px * 0.5)))
+    pinch = int(np.argmin(np.abs(from_end - span_px * 1.5)))
     return points[pinch], points[cage]

@@ -5,6 +5,7 @@ import py_trees
 from py_trees.common import Access, Status
 
 from behaviours import keys
+from perception.topology import knots_by_rule
 
 
 class _Check(py_trees.behaviour.Behaviour):
@@ -35,11 +36,6 @@ class TraceEndedBy(_Check):
     def check(self):
         got = self.blackboard.get(keys.STATE).trace.end.name
         return got == self.end, f"trace ended by {got}"
-
-
-def knots_by_rule(topology, rule: str) -> tuple:
-    """The knots a rule sees: invariant-gated spans, or the paper's heuristic rule alone (the baseline)."""
-    return topology.knots if rule == "invariants" else topology.heuristic_knots
 
 
 class KnotFound(_Check):

@@ -1,5 +1,5 @@
 """Cable topology: Gauss codes, the paper's cancellation and knot rule, exact knot invariants."""
-from perception.topology.analyze import TopologyReport, analyze
+from perception.topology.analyze import KNOT_RULES, TopologyReport, analyze, knots_by_rule
 from perception.topology.cancellation import KnotSpan, cancel_crossings, paper_knot_rule
 from perception.topology.diagram import (
     SegmentIntersection,
@@ -17,6 +17,8 @@ from perception.topology.pd import code_from_pd, crossing_slots, pd_code
 from perception.topology.planar import FaceEdge, Faces, close_over, diagram_faces, is_planar
 
 __all__ = [
+    "KNOT_RULES",
+    "knots_by_rule",
     "FaceEdge",
     "FloerSummary",
     "Faces",

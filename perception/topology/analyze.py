@@ -79,3 +79,13 @@ def analyze(code: Iterable[Any], *, time_limit_s: float = 2.0) -> TopologyReport
         elapsed_s=time.perf_counter() - started,
         **common,
     )
+
+
+KNOT_RULES = ("invariants", "heuristic")
+
+
+def knots_by_rule(report: TopologyReport, rule: str) -> tuple:
+    """The knots a rule sees: invariant-gated spans, or the paper's heuristic rule alone (the baseline)."""
+    if rule not in KNOT_RULES:
+        raise ValueError(f"unknown knot rule {rule!r}; rules: {', '.join(KNOT_RULES)}")
+    return report.knots if rule == "invariants" else report.heuristic_knots

@@ -1,0 +1,45 @@
+"""Which pixels are cable: the one foreground rule shared by endpoint detection and grasp scoring.
+
+The table is dark foam and the cable bright. The threshold sits a fixed share of the way from the
+table's level (the median: most of the frame is table) to the cable's ridge (a top percentile),
+so it follows exposure changes without a tuned grey level; a closing fills the dark stripes of a
+braided cable and specks smaller than a cable's cross-section are dropped as noise.
+"""
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+MIN_CONTRAST = 40.0  # brightest cable level minus the table's, in 0-255 grey levels, to see any cable
+MIN_BLOB_PX = 40  # connected pieces smaller than this are sensor noise, not cable
+THRESHOLD_SHARE = 0.35  # of the way from table to cable ridge: keeps the dimmer, shaded cable rim
+_RIDGE_PERCENTILE = 99.99  # still on cable when the cable covers only ~100 px of the frame
+_BLUR_SIGMA_PX = 1.0
+
+
+def as_grey_uint8(image: np.ndarray) -> np.ndarray:
+    """A (H, W) uint8 frame from uint8 or float-in-[0, 1] input, rejecting anything else by name."""
+    image = np.asarray(image)
+    if image.ndim != 2 or min(image.shape) < 1:
+        raise ValueError(f"image must be a non-empty (H, W) greyscale array, got shape {image.shape}")
+    if image.dtype == np.uint8:
+        return image
+    if not np.issubdtype(image.dtype, np.floating):
+        raise ValueError(f"image must be uint8 or float in [0, 1], got dtype {image.dtype}")
+    if not np.all(np.isfinite(image)) or image.min() < 0.0 or image.max() > 1.0:
+        raise ValueError("a float image must be finite and within [0, 1]")
+    return np.rint(image * 255.0).astype(np.uint8)
+
+
+def cable_mask(image: np.ndarray) -> np.ndarray:
+    """(H, W) bool: True on cable pixels; all False when the frame shows no cable."""
+    grey = cv2.GaussianBlur(as_grey_uint8(image), (0, 0), _BLUR_SIGMA_PX)
+    table_level, cable_level = np.percentile(grey, [50.0, _RIDGE_PERCENTILE])
+    if cable_level - table_level < MIN_CONTRAST:
+        return np.zeros(grey.shape, bool)
+    mask = (grey >= table_level + THRESHOLD_SHARE * (cable_level - table_level)).astype(np.uint8)
+    mask = cv2.morphologyEx(mask, cv2.MORPH_CLOSE, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (3, 3)))
+    count, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
+    keep = np.zeros(count, bool)
+    keep[1:] = stats[1:, cv2.CC_STAT_AREA] >= MIN_BLOB_PX
+    return keep[labels]

@@ -1,0 +1,167 @@
+"""Cage and pinch points for loosening a knot, chosen along the trace as HANDLOOM does.
+
+For a knot spanning crossings c_i (under) .. c_j (over, same crossing) of the cancelled code
+(the crossings that survive Reidemeister cancellation; trivial loops say nothing about where the
+knot is), the pinch lies on the overcrossing strand, searched from the knot's last undercrossing
+before c_j to the next undercrossing after the knot; the cage lies on the undercrossing strand,
+searched from c_i to the next undercrossing inside the knot. In each stretch the most graspable
+point on the cable wins: few cable pixels in a WINDOW_PX square (a lone strand, not a tangle)
+plus CROSSING_PENALTY within CROSSING_CLEARANCE_PX of any crossing. If nothing in a stretch is
+graspable the search steps on along the trace until something is. The cage keeps
+`min_separation_px` (MIN_CAGE_PINCH_PX, the paper's, unless the robot needs more) from the pinch.
+
+The paper's "graspable" limit (120 pixels in 20 x 20) is for its thinner cable at its image
+scale; here the limit is GRASPABLE_STRANDS lone-strand windows of the cable width measured in
+this image, so it follows the camera and the cable, and a point near a crossing never passes it.
+"""
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import cv2
+import numpy as np
+
+from hardware.workspace import Workspace
+from perception.state.cable_state import Crossing, GraspPoints
+from perception.topology import KnotSpan
+
+WINDOW_PX = 20
+CROSSING_PENALTY = 100.0
+CROSSING_CLEARANCE_PX = 15.0
+MIN_CAGE_PINCH_PX = 30.0
+GRASPABLE_STRANDS = 1.25  # a window with more cable than 1.25 lone strands holds a second strand
+CANDIDATE_SPACING_PX = 2.0
+TIE_PX = 8.0  # candidates this close to the best score are equal; the one farthest from crossings wins
+DEPTH_WINDOW_PX = 2  # median depth over a (2w+1)^2 window around a grasp pixel
+
+
+class _Candidates:
+    """Points every CANDIDATE_SPACING_PX along the trace with their graspability scores."""
+
+    def __init__(self, points_xy: np.ndarray, crossings: Sequence[Crossing], mask: np.ndarray):
+        steps = np.linalg.norm(np.diff(points_xy, axis=0), axis=1)
+        self.trace_arc = np.concatenate([[0.0], np.cumsum(steps)])
+        self.arc = np.arange(0.0, self.trace_arc[-1] + 1e-9, CANDIDATE_SPACING_PX)
+        self.xy = np.column_stack([np.interp(self.arc, self.trace_arc, points_xy[:, k]) for k in (0, 1)])
+        cable_px = _window_counts(mask, self.xy)
+        crossing_xy = np.array([c.xy for c in crossings], np.float64).reshape(-1, 2)
+        if len(crossing_xy):
+            self.clearance = np.min(np.linalg.norm(self.xy[:, None] - crossing_xy[None], axis=2), axis=1)
+        else:
+            self.clearance = np.full(len(self.xy), np.inf)
+        self.score = cable_px + CROSSING_PENALTY * (self.clearance < CROSSING_CLEARANCE_PX)
+        self.limit = GRASPABLE_STRANDS * WINDOW_PX * _cable_width_px(mask, self.xy)
+
+    def arc_of(self, crossing: Crossing) -> float:
+        start = self.trace_arc[crossing.trace_index]
+        return float(start + crossing.t * (self.trace_arc[crossing.trace_index + 1] - start))
+
+    def choose(self, first_arc: float, last_arc: float, allowed: np.ndarray) -> int | None:
+        """Most graspable candidate in [first_arc, last_arc]; else the first graspable one beyond."""
+        inside = allowed & (self.arc >= first_arc) & (self.arc <= last_arc)
+        graspable = self.score <= self.limit
+        if np.any(inside & graspable):
+            return self._best(inside & graspable)
+        beyond = np.nonzero(allowed & graspable & (self.arc > last_arc))[0]
+        if len(beyond):
+            return int(beyond[0])
+        return self._best(inside) if np.any(inside) else None
+
+    def _best(self, pool: np.ndarray) -> int:
+        near_best = pool & (self.score <= np.min(self.score[pool]) + TIE_PX)
+        return int(np.argmax(np.where(near_best, self.clearance, -np.inf)))
+
+
+def grasp_points(
+    points_xy: np.ndarray,
+    crossings: Sequence[Crossing],
+    knot: KnotSpan,
+    mask: np.ndarray,
+    *,
+    kept: Sequence[int] | None = None,
+    depth_m: np.ndarray | None = None,
+    workspace: Workspace | None = None,
+    min_separation_px: float = MIN_CAGE_PINCH_PX,
+) -> GraspPoints | None:
+    """Pinch and cage points for `knot` (its start/end index `crossings`), or None if the trace has no room.
+
+    `kept`: indices of the crossings left after cancellation (default: all); `mask` the cable mask.
+    """
+    points = np.asarray(points_xy, np.float64)
+    if not 0 <= knot.start < knot.end < len(crossings):
+        raise ValueError(f"knot span {knot.start}..{knot.end} does not index the {len(crossings)} crossings")
+    candidates = _Candidates(points, crossings, mask)
+    kept = range(len(crossings)) if kept is None else sorted(kept)
+    if knot.start not in kept or knot.end not in kept:
+        raise ValueError(f"knot span {knot.start}..{knot.end} is not among the kept crossings")
+    unders = [k for k in kept if not crossings[k].over]
+    last_under_inside = max(k for k in unders if knot.start <= k < knot.end)
+    next_under_after = next((k for k in unders if k > knot.end), None)
+    first_under_inside = next((k for k in unders if knot.start < k < knot.end), knot.end)
+    total_arc = float(candidates.trace_arc[-1])
+    on_cable = _in_image(candidates.xy, mask.shape)
+    rows, cols = np.rint(candidates.xy[on_cable, 1]).astype(int), np.rint(candidates.xy[on_cable, 0]).astype(int)
+    on_cable[on_cable] = mask[rows, cols]  # a trace that strays off the cable offers no grasp there
+    pinch = candidates.choose(
+        candidates.arc_of(crossings[last_under_inside]),
+        total_arc if next_under_after is None else candidates.arc_of(crossings[next_under_after]),
+        on_cable,
+    )
+    if pinch is None:
+        return None
+    far_from_pinch = np.linalg.norm(candidates.xy - candidates.xy[pinch], axis=1) >= min_separation_px
+    cage = candidates.choose(
+        candidates.arc_of(crossings[knot.start]), candidates.arc_of(crossings[first_under_inside]), on_cable & far_from_pinch
+    )
+    if cage is None:
+        return None
+    pinch_xy, cage_xy = candidates.xy[pinch], candidates.xy[cage]
+    return GraspPoints(
+        pinch_px=(float(pinch_xy[0]), float(pinch_xy[1])),
+        cage_px=(float(cage_xy[0]), float(cage_xy[1])),
+        pinch_m=_to_table(pinch_xy, depth_m, workspace),
+        cage_m=_to_table(cage_xy, depth_m, workspace),
+        knot=knot,
+    )
+
+
+def _window_counts(mask: np.ndarray, xy: np.ndarray) -> np.ndarray:
+    """Cable pixels in the WINDOW_PX square centred on each point (an integral image, one lookup each)."""
+    integral = cv2.integral(mask.astype(np.uint8))
+    height, width = mask.shape
+    half = WINDOW_PX // 2
+    cols = np.rint(xy[:, 0]).astype(int)
+    rows = np.rint(xy[:, 1]).astype(int)
+    r0, r1 = np.clip(rows - half, 0, height), np.clip(rows + half, 0, height)
+    c0, c1 = np.clip(cols - half, 0, width), np.clip(cols + half, 0, width)
+    return (integral[r1, c1] - integral[r0, c1] - integral[r1, c0] + integral[r0, c0]).astype(np.float64)
+
+
+def _cable_width_px(mask: np.ndarray, xy: np.ndarray) -> float:
+    """Twice the median distance to the table at the trace's on-cable points (the cable's width)."""
+    distance = cv2.distanceTransform(mask.astype(np.uint8), cv2.DIST_L2, 5)
+    height, width = mask.shape
+    rows = np.clip(np.rint(xy[:, 1]).astype(int), 0, height - 1)
+    cols = np.clip(np.rint(xy[:, 0]).astype(int), 0, width - 1)
+    radii = distance[rows, cols]
+    radii = radii[radii > 0]
+    return 2.0 * float(np.median(radii)) if len(radii) else 0.0
+
+
+def _in_image(xy: np.ndarray, shape_hw: tuple[int, int]) -> np.ndarray:
+    """Candidates whose whole window lies inside the image (a cut window undercounts cable)."""
+    half = WINDOW_PX / 2
+    height, width = shape_hw
+    return (xy[:, 0] >= half) & (xy[:, 0] <= width - 1 - half) & (xy[:, 1] >= half) & (xy[:, 1] <= height - 1 - half)
+
+
+def _to_table(xy: np.ndarray, depth_m: np.ndarray | None, workspace: Workspace | None):
+    if workspace is None:
+        return None
+    depth = None
+    if depth_m is not None:
+        col, row = int(round(xy[0])), int(round(xy[1]))
+        w = DEPTH_WINDOW_PX
+        depth = float(np.median(depth_m[max(row - w, 0) : row + w + 1, max(col - w, 0) : col + w + 1]))
+    x, y, z = workspace.pixel_to_table(xy[None], depth)[0]
+    return (float(x), float(y), float(z))

@@ -1,0 +1,267 @@
+"""The cable state: over/under correction, crossing signs, knot and grasp points on a rendered knot."""
+import numpy as np
+import pytest
+
+from config import load_config
+from hardware.sim.rendering import CableDrawing, render_cables
+from hardware.workspace import Workspace
+from perception.state import estimate, estimate_from_trace
+from perception.state.grasp_points import CROSSING_CLEARANCE_PX, MIN_CAGE_PINCH_PX
+from perception.state.overunder import correct_pair, mirrored_probability, visit_stretch
+from perception.topology import analyze, gauss_code_from_polyline
+from perception.tracing.result import TraceEnd, TraceResult
+
+SHAPE_HW = (772, 1032)
+RADIUS_PX = 4.1
+
+
+class _PaperScale:
+    """The paper's confidence scaling around a threshold, as the real classifier reports it."""
+
+    def __init__(self, threshold: float):
+        self.threshold = threshold
+
+    def confidence(self, p: float) -> float:
+        t = self.threshold
+        return 0.5 + 0.5 * (p - t) / (1 - t) if p >= t else 0.5 + 0.5 * (t - p) / t
+
+
+class FixedScores(_PaperScale):
+    """Returns given scores in batch order (visit on segment i, then j, per crossing)."""
+
+    def __init__(self, scores, threshold=0.5):
+        super().__init__(threshold)
+        self.scores = np.asarray(scores, float)
+
+    def probability_over(self, batch):
+        assert batch.shape == (len(self.scores), 3, 20, 20)
+        return self.scores
+
+
+class ShadingStandIn(_PaperScale):
+    """Stand-in for the learned classifier on clean renders: reads which strand the z-buffer put on top.
+
+    The crop runs the visiting strand along its centre row. An over strand's lit ridge stays bright
+    across the crossing; an under strand is cut by the over strand's dark rims.
+    """
+
+    def __init__(self):
+        super().__init__(0.5)
+
+    def probability_over(self, batch):
+        along = batch[:, 2, 9:12, 1:19].mean(axis=1)
+        ratio = along.min(axis=1) / np.maximum(along.max(axis=1), 1e-6)
+        return np.clip(0.5 + (ratio - 0.75) / 0.3, 0.02, 0.98)
+
+
+def _render(points, heights):
+    view = render_cables(
+        [CableDrawing(points, heights, RADIUS_PX)], SHAPE_HW, load_config().appearance,
+        px_per_m=1032.0, camera_height_m=1.0, rng=np.random.default_rng(0),
+    )
+    return view
+
+
+def _tail(end, tangent, outward, length_px, count=40):
+    """A tail leaving `end` along `tangent` and bending to `outward` over its first half."""
+    a0, a1 = np.arctan2(tangent[1], tangent[0]), np.arctan2(outward[1], outward[0])
+    turn = (a1 - a0 + np.pi) % (2 * np.pi) - np.pi
+    angles = a0 + turn * np.minimum(np.linspace(0.0, 2.0, count), 1.0)
+    return end + np.cumsum((length_px / count) * np.column_stack([np.cos(angles), np.sin(angles)]), axis=0)
+
+
+def _overhand(centre=(516.0, 400.0), scale_px=60.0, gap_rad=0.35, tail_px=180.0):
+    """A loose overhand knot: the trefoil diagram cut open at a lobe, tails leading outward."""
+    t = np.linspace(0.0, 2 * np.pi, 721)[:-1]
+    tip = t[np.argmax(np.hypot(np.sin(t) + 2 * np.sin(2 * t), np.cos(t) - 2 * np.cos(2 * t)))]
+    t = np.linspace(tip + gap_rad, tip + 2 * np.pi - gap_rad, 400)
+    loop = scale_px * np.column_stack([np.sin(t) + 2 * np.sin(2 * t), np.cos(t) - 2 * np.cos(2 * t)]) + centre
+    z = 1.0 - np.sin(3 * t)
+    outward, side = loop[0] + loop[-1] - 2 * np.asarray(centre), loop[-1] - loop[0]
+    head = _tail(loop[0], loop[0] - loop[1], outward - 0.7 * side, tail_px)[::-1]
+    tail = _tail(loop[-1], loop[-1] - loop[-2], outward + 0.7 * side, tail_px)
+    heights = np.concatenate([np.full(len(head), z[0]), z, np.full(len(tail), z[-1])])
+    return np.vstack([head, loop, tail]), 0.004 + 0.004 * heights
+
+
+def _arc_position(polyline, xy):
+    """Arc length along `polyline` of the point on it nearest `xy`."""
+    start, step = polyline[:-1], np.diff(polyline, axis=0)
+    t = np.clip(((xy - start) * step).sum(1) / (step**2).sum(1), 0.0, 1.0)
+    nearest = int(np.argmin(np.linalg.norm(start + t[:, None] * step - xy, axis=1)))
+    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(step, axis=1))])
+    return arc[nearest] + t[nearest] * np.linalg.norm(step[nearest])
+
+
+# --- correction -----------------------------------------------------------------------------
+
+
+def test_same_label_flips_the_less_confident_visit():
+    a, b = correct_pair(0.9, 0.6, _PaperScale(0.5))
+    assert a.over and not a.flipped
+    assert not b.over and b.flipped
+    assert b.probability_over == pytest.approx(1 - 0.9) and b.confidence == pytest.approx(a.confidence)
+    assert b.raw_probability_over == 0.6
+    a, b = correct_pair(0.45, 0.05, _PaperScale(0.5))  # both under: the first is less sure
+    assert a.over and a.flipped and not b.over and not b.flipped
+    assert a.probability_over == pytest.approx(0.95)
+
+
+def test_differing_labels_are_kept():
+    a, b = correct_pair(0.1, 0.8, _PaperScale(0.275))
+    assert (a.over, b.over, a.flipped, b.flipped) == (False, True, False, False)
+    assert (a.probability_over, b.probability_over) == (0.1, 0.8)
+
+
+def test_flip_is_a_real_flip_at_the_papers_threshold():
+    scale = _PaperScale(0.275)
+    a, b = correct_pair(0.6, 0.3, scale)  # both over; 1 - 0.6 = 0.4 would still read "over"
+    assert a.over and not b.over and b.flipped
+    assert b.probability_over < 0.275 and scale.confidence(b.probability_over) == pytest.approx(a.confidence)
+    for p in (0.0, 0.1, 0.274, 0.275, 0.5, 0.99):
+        mirrored = mirrored_probability(p, 0.275)
+        assert (mirrored >= 0.275) != (p >= 0.275)
+        assert scale.confidence(mirrored) == pytest.approx(scale.confidence(p), abs=1e-6)
+
+
+# --- crossings and signs --------------------------------------------------------------------
+
+
+def _hand_made_crossing():
+    """Segment 0 runs +x; segment 3 runs up the image (-y) through it at (10, 10)."""
+    return np.array([[0.0, 10.0], [20.0, 10.0], [30.0, 30.0], [10.0, 30.0], [10.0, -10.0]])
+
+
+@pytest.mark.parametrize("first_on_top", [True, False])
+def test_signs_follow_the_topology_convention(first_on_top):
+    points = _hand_made_crossing()
+    image = np.zeros((40, 40), np.uint8)
+    scores = [0.9, 0.1] if first_on_top else [0.1, 0.9]
+    traced = TraceResult(points, TraceEnd.ENDPOINT, "analytic", len(points), 0.0)
+    state = estimate_from_trace(image, traced, classifier=FixedScores(scores))
+    heights = np.array([1.0, 1.0, 0.0, 0.0, 0.0]) if first_on_top else np.array([0.0, 0.0, 0.0, 1.0, 1.0])
+    reference = gauss_code_from_polyline(points, heights)
+    assert [(c.crossing_id, c.over, c.sign) for c in state.crossings] == [tuple(v) for v in reference.code]
+    assert [c.trace_index for c in state.crossings] == [0, 3]
+    # over strand +x, under strand up the image: counter-clockwise a quarter turn as seen from above: +1
+    assert state.crossings[0].sign == (1 if first_on_top else -1)
+    assert state.crossings[0].xy == pytest.approx((10.0, 10.0))
+
+
+def test_a_kinked_visit_crop_never_contains_its_partner_segment():
+    points = np.arange(20, dtype=float)[:, None] * np.array([[1.0, 0.0]])
+    assert np.array_equal(visit_stretch(points, 5, 7), points[3:8])
+    assert np.array_equal(visit_stretch(points, 7, 5), points[6:11])
+    assert np.array_equal(visit_stretch(points, 0, 12), points[0:4])
+
+
+# --- the whole estimate on a rendered knot ---------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def knot_scene():
+    points, heights = _overhand()
+    return points, heights, _render(points, heights)
+
+
+@pytest.fixture(scope="module")
+def knot_state(knot_scene):
+    points, _, view = knot_scene
+    workspace = Workspace.from_config(load_config())
+    return estimate(
+        view.image, points[0], method="analytic", depth_m=view.depth_m, workspace=workspace, classifier=ShadingStandIn()
+    )
+
+
+def test_the_rendered_knot_is_found_with_ground_truth_crossings(knot_scene, knot_state):
+    points, heights, _ = knot_scene
+    truth = gauss_code_from_polyline(points, heights)
+    assert analyze(truth).name == "3_1"
+    assert [(c.over, c.sign) for c in knot_state.crossings] == [(v.over, v.sign) for v in truth.visits]
+    ids = [c.crossing_id for c in knot_state.crossings]
+    assert all(ids.count(i) == 2 for i in ids)
+    for c in knot_state.crossings:
+        trace_segment = knot_state.trace.points[c.trace_index : c.trace_index + 2]
+        on_segment = trace_segment[0] + c.t * (trace_segment[1] - trace_segment[0])
+        assert on_segment == pytest.approx(c.xy, abs=1e-6)
+        assert 0.5 <= c.confidence <= 1.0
+    assert knot_state.topology.knotted and knot_state.topology.knots
+    assert knot_state.elapsed_s > 0
+
+
+def test_grasp_points_lie_on_the_papers_strands(knot_scene, knot_state):
+    points, heights, view = knot_scene
+    grasp = knot_state.grasp
+    assert grasp is not None and grasp.knot == knot_state.topology.knots[0]
+    truth = list(gauss_code_from_polyline(points, heights).visits)
+    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))])
+    visit_arc = [arc[v.segment_index] + v.t * (arc[v.segment_index + 1] - arc[v.segment_index]) for v in truth]
+    i, j = grasp.knot.start, grasp.knot.end
+    unders = [k for k, v in enumerate(truth) if not v.over]
+    pinch_from = visit_arc[max(k for k in unders if i <= k < j)]
+    pinch_to = visit_arc[min(k for k in unders if k > j)]
+    cage_to = visit_arc[min(k for k in unders if i < k < j)]
+    assert pinch_from < _arc_position(points, np.array(grasp.pinch_px)) < pinch_to
+    assert visit_arc[i] < _arc_position(points, np.array(grasp.cage_px)) < cage_to
+    crossing_xy = np.array([c.xy for c in knot_state.crossings])
+    for xy in (grasp.pinch_px, grasp.cage_px):
+        assert np.min(np.linalg.norm(crossing_xy - xy, axis=1)) >= CROSSING_CLEARANCE_PX
+    assert np.hypot(*np.subtract(grasp.pinch_px, grasp.cage_px)) >= MIN_CAGE_PINCH_PX
+    workspace = Workspace.from_config(load_config())
+    for xy, position_m in ((grasp.pinch_px, grasp.pinch_m), (grasp.cage_px, grasp.cage_m)):
+        back = workspace.table_to_pixel(np.array([position_m]))[0]
+        assert back == pytest.approx(xy, abs=0.5)
+        assert 0.004 <= position_m[2] <= 0.02  # on the cable's top surface, not the table
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("method", ["analytic", "learned"])
+def test_the_committed_models_find_the_rendered_knot(knot_scene, method):
+    from perception.learning.inference import DEFAULT_OVERUNDER, DEFAULT_TRACER
+
+    needed = [DEFAULT_OVERUNDER] + ([DEFAULT_TRACER] if method == "learned" else [])
+    missing = [path.name for path in needed if not path.is_file()]
+    if missing:
+        pytest.skip(f"checkpoint(s) {', '.join(missing)} not committed yet")
+    points, heights, view = knot_scene
+    state = estimate(view.image, points[0], method=method)
+    truth = gauss_code_from_polyline(points, heights)
+    assert [(c.over, c.sign) for c in state.crossings] == [(v.over, v.sign) for v in truth.visits]
+    assert state.topology.knotted and state.grasp is not None
+
+
+def test_an_unknotted_loop_has_no_knot_and_no_grasp():
+    s = np.linspace(0.0, 1.0, 400)
+    loop = np.column_stack([300 + 400 * s + 80 * np.cos(4 * np.pi * s), 400 + 80 * np.sin(4 * np.pi * s)])
+    view = _render(loop, np.full(len(loop), 0.004) + 0.004 * (s > 0.5))
+    state = estimate(view.image, loop[0], method="analytic", classifier=ShadingStandIn())
+    assert len(state.crossings) >= 2
+    assert not state.topology.knotted and state.topology.knots == () and state.grasp is None
+
+
+# --- errors ---------------------------------------------------------------------------------
+
+
+def test_bad_inputs_are_named(knot_scene):
+    points, _, view = knot_scene
+    workspace = Workspace.from_config(load_config())
+    stand_in = ShadingStandIn()
+    with pytest.raises(ValueError, match="depth_m has shape"):
+        estimate(view.image, points[0], method="analytic", depth_m=view.depth_m[:-1], workspace=workspace, classifier=stand_in)
+    with pytest.raises(ValueError, match="without a workspace"):
+        estimate(view.image, points[0], method="analytic", depth_m=view.depth_m, classifier=stand_in)
+    with pytest.raises(ValueError, match="no cable near the start"):
+        estimate(view.image, (20.0, 20.0), method="analytic", classifier=stand_in)
+    with pytest.raises(ValueError, match="dtype"):
+        estimate(view.image.astype(np.int32), points[0], method="analytic", classifier=stand_in)
+
+
+def test_a_classifier_returning_the_wrong_count_is_named():
+    traced = TraceResult(_hand_made_crossing(), TraceEnd.ENDPOINT, "analytic", 5, 0.0)
+
+    class Short(FixedScores):
+        def probability_over(self, batch):
+            return self.scores[:1]
+
+    with pytest.raises(ValueError, match="scores for 2 crops"):
+        estimate_from_trace(np.zeros((40, 40), np.uint8), traced, classifier=Short([0.9, 0.1]))
