@@ -1,0 +1,72 @@
+"""Cable tracing: an ordered pixel trace of one cable from a start pixel near one of its endpoints.
+
+`trace(image, start_xy, method=...)` validates the image, snaps the start onto the cable and runs the
+learned tracer (initialised by the analytic one, as in HANDLOOM) or the analytic tracer alone. Both
+stop by the same rules (`stopping.py`): EDGE, ENDPOINT, RETRACE or FINISHED.
+"""
+from __future__ import annotations
+
+import functools
+import time
+
+import numpy as np
+
+from config import PerceptionConfig, load_config
+from perception.tracing.analytic import trace_analytic
+from perception.tracing.image_input import prepare, snap_start
+from perception.tracing.result import TraceEnd, TraceResult
+from perception.tracing.stopping import StopRules
+
+ENDPOINT, EDGE, RETRACE, FINISHED = TraceEnd.ENDPOINT, TraceEnd.EDGE, TraceEnd.RETRACE, TraceEnd.FINISHED
+METHODS = ("learned", "analytic")
+
+
+def trace(
+    image: np.ndarray,
+    start_xy,
+    *,
+    method: str = "learned",
+    endpoints=None,
+    config: PerceptionConfig | None = None,
+    model=None,
+    rules: StopRules | None = None,
+) -> TraceResult:
+    """Trace the cable that starts near `start_xy` ((x, y) pixels) in an H x W uint8 greyscale image.
+
+    `endpoints`: known cable ends / adapters ((x, y) list); reaching one ends the trace (ENDPOINT),
+    otherwise the trace ends where no cable lies ahead. `model`: a loaded tracer model for
+    method="learned" (default: the committed checkpoint). `rules` overrides the stop rules.
+    """
+    if method not in METHODS:
+        raise ValueError(f"unknown tracing method {method!r}: choose one of {', '.join(METHODS)}")
+    started = time.perf_counter()
+    cable = prepare(image)
+    start = snap_start(cable, start_xy)
+    rules = rules or StopRules.from_config(config or _default_perception())
+    known = _as_endpoints(endpoints)
+    if method == "analytic":
+        points, end, steps = trace_analytic(cable, start, rules, known)
+    else:
+        from perception.tracing.learned import trace_learned
+
+        points, end, steps = trace_learned(cable, start, rules, known, model)
+    return TraceResult(points, end, method, steps, time.perf_counter() - started)
+
+
+@functools.lru_cache(maxsize=1)
+def _default_perception() -> PerceptionConfig:
+    return load_config().perception
+
+
+def _as_endpoints(endpoints) -> np.ndarray | None:
+    if endpoints is None:
+        return None
+    known = np.asarray(endpoints, dtype=float)
+    if known.size == 0:
+        return None
+    if known.ndim != 2 or known.shape[1] != 2 or not np.all(np.isfinite(known)):
+        raise ValueError(f"endpoints must be a list of finite (x, y) pixel pairs, got shape {known.shape}")
+    return known
+
+
+__all__ = ["EDGE", "ENDPOINT", "FINISHED", "METHODS", "RETRACE", "StopRules", "TraceEnd", "TraceResult", "trace"]
