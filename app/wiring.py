@@ -18,6 +18,11 @@ _PARTIAL_SPAN_MARGIN = 1.5  # a partial dilation's points lie this much farther 
 
 
 def make_services(config: AppConfig, backend: Backend, record) -> Services:
+    import torch
+
+    # batch-1 steps of these small networks are fastest on one thread; more threads spin-wait
+    # against the ticking thread and the simulator and made a trace tens of times slower
+    torch.set_num_threads(1)
     rng = np.random.default_rng(config.session.seed)
     return Services(
         camera=backend.camera,
