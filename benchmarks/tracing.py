@@ -164,7 +164,7 @@ def run_case(case: Case, method: str, rules: StopRules | None = None, picture: b
     score = score_trace(result.points, case.centreline_px, tolerance_px=case.tolerance_px, end=result.end, **kwargs)
     if picture and not score.success:
         FAILURE_DIR.mkdir(parents=True, exist_ok=True)
-        cv2.imwrite(str(FAILURE_DIR / f"{case.name}_{method}.png"), _failure_picture(case, result, score))
+        cv2.imwrite(str(FAILURE_DIR / f"{case.name}_{method}.jpg"), _failure_picture(case, result, score), [cv2.IMWRITE_JPEG_QUALITY, 80])
     return Row(case.name, case.tier, case.variation, method, score.success, score.failure, score.coverage,
                result.end.name, result.steps, result.elapsed_s, case.crossings)
 

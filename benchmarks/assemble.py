@@ -1,0 +1,41 @@
+"""Write BENCHMARKS.md from the result files the benchmark scripts wrote (each names its command).
+
+    .venv/bin/python benchmarks/assemble.py
+"""
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+RESULTS = ROOT / "benchmarks" / "results"
+SECTIONS = [
+    ("Simulated workcell: speed", "sim_speed.md"),
+    ("Simulated workcell: scene generation", "scene_generation.md"),
+    ("Learned models: held-out accuracy and speed", "learning_eval.md"),
+    ("Tracing", "tracing.md"),
+    ("Tracing: image-border buffer", "tracing_edge.md"),
+    ("Cable state: over/under, knot detection, endpoints, time", "perception_state.md"),
+    ("Manipulation primitives", "manipulation.md"),
+    ("Untangling sessions", "untangling.md"),
+]
+INTRO = """# Benchmarks
+
+Every figure below was produced by the command written beside it, on this project's machine kind
+(2 CPU cores, no GPU, often shared with other jobs while these ran: wall times are upper bounds).
+Each section is the result file its script wrote under `benchmarks/results/`; this page is put
+together by `.venv/bin/python benchmarks/assemble.py`.
+"""
+
+
+def main() -> None:
+    parts = [INTRO]
+    for title, name in SECTIONS:
+        path = RESULTS / name
+        body = path.read_text().strip() if path.exists() else "Not run yet."
+        lines = body.splitlines()
+        if lines and lines[0].startswith("# "):
+            lines = lines[1:]
+        parts.append(f"## {title}\n\n" + "\n".join(lines).strip().replace("\n## ", "\n### ") + "\n")
+    (ROOT / "BENCHMARKS.md").write_text("\n".join(parts))
+
+
+if __name__ == "__main__":
+    main()
