@@ -10,6 +10,8 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
+from perception.grey_image import checked_grey
+
 MIN_CONTRAST = 40.0  # brightest cable level minus the table's, in 0-255 grey levels, to see any cable
 MIN_BLOB_PX = 40  # connected pieces smaller than this are sensor noise, not cable
 THRESHOLD_SHARE = 0.35  # of the way from table to cable ridge: keeps the dimmer, shaded cable rim
@@ -19,16 +21,8 @@ _BLUR_SIGMA_PX = 1.0
 
 def as_grey_uint8(image: np.ndarray) -> np.ndarray:
     """A (H, W) uint8 frame from uint8 or float-in-[0, 1] input, rejecting anything else by name."""
-    image = np.asarray(image)
-    if image.ndim != 2 or min(image.shape) < 1:
-        raise ValueError(f"image must be a non-empty (H, W) greyscale array, got shape {image.shape}")
-    if image.dtype == np.uint8:
-        return image
-    if not np.issubdtype(image.dtype, np.floating):
-        raise ValueError(f"image must be uint8 or float in [0, 1], got dtype {image.dtype}")
-    if not np.all(np.isfinite(image)) or image.min() < 0.0 or image.max() > 1.0:
-        raise ValueError("a float image must be finite and within [0, 1]")
-    return np.rint(image * 255.0).astype(np.uint8)
+    grey = checked_grey(image)
+    return grey if grey.dtype == np.uint8 else np.rint(grey * 255.0).astype(np.uint8)
 
 
 def cable_mask(image: np.ndarray) -> np.ndarray:

@@ -20,6 +20,8 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from perception.grey_image import checked_grey
+
 TRACER_CHANNELS = 2
 CROSSING_CHANNELS = 3
 CROSSING_RADIUS_PX = 10.0  # trace points this close to the crossing form the segment of interest
@@ -42,7 +44,7 @@ class TracerCrop:
 
 def tracer_input(image: np.ndarray, history_xy: np.ndarray, *, crop_px: int = 64) -> TracerCrop:
     """Cut the tracer's crop around the newest of `history_xy` (k >= 2 points, oldest first)."""
-    grey = _grey(image)
+    grey = checked_grey(image)
     history = _points(history_xy, "history_xy", min_count=2)
     if crop_px < 8:
         raise ValueError(f"crop_px must be >= 8, got {crop_px}")
@@ -79,7 +81,7 @@ def crossing_input(
     points within CROSSING_RADIUS_PX of the crossing is kept, always including the two ends of
     the polyline segment nearest the crossing.
     """
-    grey = _grey(image)
+    grey = checked_grey(image)
     points = _points(segment_xy, "segment_xy", min_count=2)
     centre = _points(np.reshape(np.asarray(crossing_xy, np.float64), (1, -1)), "crossing_xy", 1)[0]
     if crop_px < 4:
@@ -138,20 +140,6 @@ def _draw_line(channel: np.ndarray, xy: np.ndarray, value: float) -> None:
     cv2.polylines(
         channel, [fixed.reshape(-1, 1, 2)], False, float(value), _LINE_THICKNESS_PX, cv2.LINE_8, _SUBPIXEL_BITS
     )
-
-
-def _grey(image: np.ndarray) -> np.ndarray:
-    image = np.asarray(image)
-    if image.ndim != 2 or min(image.shape) < 1:
-        raise ValueError(f"image must be a non-empty (H, W) greyscale array, got shape {image.shape}")
-    if image.dtype == np.uint8:
-        return image
-    if not np.issubdtype(image.dtype, np.floating):
-        raise ValueError(f"image must be uint8 or float in [0, 1], got dtype {image.dtype}")
-    grey = image.astype(np.float32, copy=False)
-    if not np.all(np.isfinite(grey)) or grey.min() < 0.0 or grey.max() > 1.0:
-        raise ValueError("a float image must be finite and within [0, 1]")
-    return grey
 
 
 def _points(xy: np.ndarray, name: str, min_count: int) -> np.ndarray:
