@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import argparse
 import time
-from pathlib import Path
 
 import numpy as np
 import torch
@@ -21,7 +20,14 @@ from tqdm import tqdm
 from perception.learning.dataset import SynthDataset
 from perception.learning.models import TRACER_CONFIGS, TracerUNet, parameter_count
 from perception.learning.samples import SampleSpec, TracerSamples, tracer_sample_set
-from perception.learning.training import augmented_batches, command_line, data_record, save_checkpoint, seed_everything
+from perception.learning.training import (
+    augmented_batches,
+    command_line,
+    data_record,
+    save_checkpoint,
+    seed_everything,
+    training_parser,
+)
 
 HIT_RADIUS_PX = 5.0
 _GREY = 1
@@ -104,20 +110,9 @@ def train(args: argparse.Namespace, command: str) -> dict:
 
 
 def parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--data", type=Path, default=Path("data/synth"))
-    p.add_argument("--val-data", type=Path, default=Path("data/synth-val"))
-    p.add_argument("--out", type=Path, default=Path("perception/models/tracer.pt"))
-    p.add_argument("--checkpoint-dir", type=Path, default=Path("runs/train_tracer"))
-    p.add_argument("--epochs", type=int, default=3)
+    p = training_parser(__doc__, out="perception/models/tracer.pt", checkpoint_dir="runs/train_tracer", epochs=3, models=TRACER_CONFIGS)
     p.add_argument("--train-samples", type=int, default=100_000)
-    p.add_argument("--images", type=int, default=0, help="use only the first N training images (0: all)")
     p.add_argument("--val-samples", type=int, default=4000)
-    p.add_argument("--batch", type=int, default=64)
-    p.add_argument("--lr", type=float, default=2e-3)
-    p.add_argument("--model", choices=sorted(TRACER_CONFIGS), default="small")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--threads", type=int, default=2)
     return p
 
 

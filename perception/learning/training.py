@@ -7,6 +7,8 @@ A checkpoint is a plain dict (loadable with `torch.load(weights_only=True)`):
 """
 from __future__ import annotations
 
+import argparse
+
 import dataclasses
 import random
 import shlex
@@ -77,3 +79,20 @@ def save_checkpoint(path: Path, *, kind: str, model: torch.nn.Module, model_name
     temporary = path.with_suffix(path.suffix + ".tmp")
     torch.save(payload, temporary)
     temporary.replace(path)
+
+
+def training_parser(description: str, *, out: str, checkpoint_dir: str, epochs: int, models) -> argparse.ArgumentParser:
+    """The options both training CLIs share; each adds its own sample counts."""
+    p = argparse.ArgumentParser(description=description, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--data", type=Path, default=Path("data/synth"))
+    p.add_argument("--val-data", type=Path, default=Path("data/synth-val"))
+    p.add_argument("--out", type=Path, default=Path(out))
+    p.add_argument("--checkpoint-dir", type=Path, default=Path(checkpoint_dir))
+    p.add_argument("--epochs", type=int, default=epochs)
+    p.add_argument("--images", type=int, default=0, help="use only the first N training images (0: all)")
+    p.add_argument("--batch", type=int, default=64)
+    p.add_argument("--lr", type=float, default=2e-3)
+    p.add_argument("--model", choices=sorted(models), default="small")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--threads", type=int, default=2)
+    return p
