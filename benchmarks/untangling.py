@@ -74,7 +74,7 @@ def run_episode(system: str, tier: str, seed: int, out_dir: str, max_minutes: fl
 
 def table(episodes: list[Episode], tiers: list[str]) -> str:
     lines = [
-        "| tier | system | success | false terminations | actions / episode | robot min / knot (successes) | wall s / episode | outcomes |",
+        "| tier | system | success | false terminations | actions / episode | robot min / knot (successes) | wall s / episode | what the tree concluded |",
         "| --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     for tier in tiers:
