@@ -24,7 +24,7 @@ from perception.learning.training import (
     augmented_batches,
     command_line,
     data_record,
-    save_checkpoint,
+    save_epoch,
     seed_everything,
     training_parser,
 )
@@ -93,11 +93,7 @@ def train(args: argparse.Namespace, command: str) -> dict:
         data = {"train": data_record(train_data, train_images), "val": data_record(val_data, val_images)}
         common = dict(kind="overunder", model=model, model_name=args.model, sample_spec=spec, training=training,
                       data=data, threshold=threshold, confidence_rule=CONFIDENCE_RULE)
-        save_checkpoint(args.checkpoint_dir / f"overunder-epoch{epoch}.pt",
-                        validation={"history": history, "chosen": figures}, **common)
-        if best is None or accuracy > best["accuracy"]:
-            best = figures
-            save_checkpoint(args.out, validation={"history": history, "chosen": best}, **common)
+        best = save_epoch(args, "overunder", epoch, figures, history, best, "accuracy", common)
     return {"best": best, "history": history}
 
 

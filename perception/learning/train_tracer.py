@@ -24,7 +24,7 @@ from perception.learning.training import (
     augmented_batches,
     command_line,
     data_record,
-    save_checkpoint,
+    save_epoch,
     seed_everything,
     training_parser,
 )
@@ -101,11 +101,7 @@ def train(args: argparse.Namespace, command: str) -> dict:
                     "seconds": round(time.perf_counter() - started, 1)}
         data = {"train": data_record(train_data, train_images), "val": data_record(val_data, val_images)}
         common = dict(kind="tracer", model=model, model_name=args.model, sample_spec=spec, training=training, data=data)
-        save_checkpoint(args.checkpoint_dir / f"tracer-epoch{epoch}.pt",
-                        validation={"history": history, "chosen": figures}, **common)
-        if best is None or figures["step_accuracy"] > best["step_accuracy"]:
-            best = figures
-            save_checkpoint(args.out, validation={"history": history, "chosen": best}, **common)
+        best = save_epoch(args, "tracer", epoch, figures, history, best, "step_accuracy", common)
     return {"best": best, "history": history}
 
 

@@ -96,3 +96,12 @@ def training_parser(description: str, *, out: str, checkpoint_dir: str, epochs: 
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--threads", type=int, default=2)
     return p
+
+
+def save_epoch(args, stem: str, epoch: int, figures: dict, history: list, best: dict | None, score: str, common: dict) -> dict:
+    """Checkpoint this epoch, and overwrite `args.out` when its `score` figure is the best so far."""
+    save_checkpoint(args.checkpoint_dir / f"{stem}-epoch{epoch}.pt", validation={"history": history, "chosen": figures}, **common)
+    if best is None or figures[score] > best[score]:
+        best = figures
+        save_checkpoint(args.out, validation={"history": history, "chosen": best}, **common)
+    return best
