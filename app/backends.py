@@ -30,7 +30,6 @@ def make_backend(config: AppConfig, printer=print) -> Backend:
 
 def _sim_backend(config: AppConfig, printer) -> Backend:
     from hardware.sim.backend import make_sim_backend
-    from hardware.sim.ground_truth import ground_truth
     from hardware.sim.scenes import TIERS, SceneRejected, generate_valid_world, scene_config
 
     tier, seed = config.session.scene, config.session.seed
@@ -44,6 +43,12 @@ def _sim_backend(config: AppConfig, printer) -> Backend:
     scene = valid.scene
     sim = make_sim_backend(scene_config(scene, config), valid.world, seed=seed)
     printer(f"scene: {scene.description} (closure: {', '.join(scene.expected)})")
+    return backend_from_sim(sim)
+
+
+def backend_from_sim(sim) -> Backend:
+    """A session backend over a simulated workcell (`hardware.sim.backend.SimBackend`), any world in it."""
+    from hardware.sim.ground_truth import ground_truth
 
     def unknotted() -> bool:
         truth = ground_truth(sim.world, sim.workspace)

@@ -36,7 +36,8 @@ class SessionSummary:
     folder: str
 
 
-def run_session(config: AppConfig, *, step_mode: bool = False, printer=print) -> SessionSummary:
+def run_session(config: AppConfig, *, step_mode: bool = False, printer=print, backend: Backend | None = None) -> SessionSummary:
+    """Run `config.session`'s tree to its end; `backend` replaces the one the config names (a prepared world)."""
     session = config.session
     label = f"{session.tree}_{session.backend}_{session.scene}_s{session.seed}"
     record = SessionRecord.create(session.out_dir, label)
@@ -44,7 +45,7 @@ def run_session(config: AppConfig, *, step_mode: bool = False, printer=print) ->
     started = time.monotonic()
     printer(f"session record: {record.folder}")
     try:
-        backend = make_backend(config, printer=printer)
+        backend = backend or make_backend(config, printer=printer)
     except SessionSetupError as error:
         record.event("setup_failed", message=str(error))
         record.close()

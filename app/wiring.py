@@ -9,12 +9,11 @@ from app.backends import Backend
 from behaviours.failures import FailureKind
 from behaviours.jobs import JobFailed
 from behaviours.services import Services, SessionClock
-from config import AppConfig
-from hardware.interfaces import Observation
+from config import AppConfig, RobotConfig
+from hardware.interfaces import GraspMode, Observation
 from hardware.workspace import Workspace
 
 _GRASP_SEPARATION_MARGIN = 1.2  # cage and pinch points this much farther apart than the grippers must stay
-_PARTIAL_SPAN_MARGIN = 1.5  # a partial dilation's points lie this much farther apart along the trace
 
 
 def make_services(config: AppConfig, backend: Backend, record) -> Services:
@@ -38,6 +37,7 @@ def make_services(config: AppConfig, backend: Backend, record) -> Services:
 class CablePerception:
     def __init__(self, config: AppConfig, workspace: Workspace):
         self.config, self.workspace = config, workspace
+        self.requirements = grasp_requirements(config.robot, workspace)
 
     def detect_endpoints(self, observation: Observation):
         from perception.endpoints import detect_endpoints
@@ -56,8 +56,32 @@ class CablePerception:
             endpoints=list(endpoints_xy),
             topology_time_limit_s=self.config.perception.topology_time_limit_s,
             knot_rule=self.config.perception.knot_rule,
-            min_grasp_separation_px=_GRASP_SEPARATION_MARGIN * self.config.robot.min_arm_separation_m * self.workspace.px_per_m,
+            grasp_requirements=self.requirements,
         )
+
+
+def grasp_requirements(robot_config: RobotConfig, workspace: Workspace):
+    """What this robot's grippers need of grasp points, in the camera's pixels: distance, room, reach."""
+    from manipulation import clearance_radius_m
+    from perception.state import GraspRequirements
+
+    return GraspRequirements(
+        min_separation_px=_GRASP_SEPARATION_MARGIN * robot_config.min_arm_separation_m * workspace.px_per_m,
+        pinch_clearance_px=clearance_radius_m(GraspMode.PINCH) * workspace.px_per_m,
+        cage_clearance_px=clearance_radius_m(GraspMode.CAGE) * workspace.px_per_m,
+        reachable=_reachable_pixels(workspace),
+    )
+
+
+def _reachable_pixels(workspace: Workspace) -> np.ndarray:
+    """Pixels over table points that at least one arm reaches."""
+    k = workspace.intrinsics
+    cols, rows = np.meshgrid(np.arange(k.width_px, dtype=float), np.arange(k.height_px, dtype=float))
+    table = workspace.pixel_to_table(np.column_stack([cols.ravel(), rows.ravel()]), None)
+    reached = np.zeros(len(table), bool)
+    for base in workspace.arm_bases_m.values():
+        reached |= np.hypot(table[:, 0] - base[0], table[:, 1] - base[1]) <= workspace.reach_m
+    return reached.reshape(rows.shape)
 
 
 class CableManipulation:
@@ -65,6 +89,7 @@ class CableManipulation:
 
     def __init__(self, config: AppConfig, backend: Backend, rng: np.random.Generator):
         self.config, self.backend, self.rng = config, backend, rng
+        self.requirements = grasp_requirements(config.robot, backend.workspace)
 
     def perturb(self, observation: Observation, near_px, cancel: threading.Event):
         from manipulation import plan_perturbation
@@ -72,6 +97,19 @@ class CableManipulation:
         if near_px is None:
             near_px = self._any_cable_pixel(observation)
         return self._run(plan_perturbation(observation, self.backend.workspace, endpoint_px=near_px, rng=self.rng, robot_config=self.config.robot), cancel)
+
+    def perturb_tangle(self, observation: Observation, state, near_px, cancel: threading.Event):
+        from manipulation import plan_perturbation
+        from perception.endpoints import cable_mask
+        from perception.state.grasp_points import nearest_graspable
+
+        grasp_px = nearest_graspable(state.trace.points, state.crossings, cable_mask(observation.image), near_px, requirements=self.requirements)
+        if grasp_px is None:
+            raise JobFailed(FailureKind.PRECONDITION, "no_grasp_points", "no point on the trace has room for the pinch")
+        plan = plan_perturbation(
+            observation, self.backend.workspace, grasp_px=grasp_px, trace_px=state.trace.points, rng=self.rng, robot_config=self.config.robot
+        )
+        return self._run(plan, cancel)
 
     def expose(self, observation: Observation, state, cancel: threading.Event):
         from manipulation import plan_exposure
@@ -83,13 +121,20 @@ class CableManipulation:
     def dilate(self, observation: Observation, state, partial: bool, cancel: threading.Event):
         from manipulation import plan_cage_pinch_dilation
 
+        from perception.endpoints import cable_mask
+        from perception.state.grasp_points import retrace_grasp_points
+
         if state.grasp is not None:
             pinch_px, cage_px = state.grasp.pinch_px, state.grasp.cage_px
-        elif partial:
-            span_px = _PARTIAL_SPAN_MARGIN * self.config.robot.min_arm_separation_m * self.backend.workspace.px_per_m
-            pinch_px, cage_px = _around_trace_end(state.trace.points, span_px)
-        else:
+        elif not partial:
             raise JobFailed(FailureKind.PRECONDITION, "no_grasp_points", "a knot was found but no graspable cage-pinch points")
+        else:
+            points = retrace_grasp_points(
+                state.trace.points, state.crossings, cable_mask(observation.image), requirements=self.requirements
+            )
+            if points is None:
+                raise JobFailed(FailureKind.PRECONDITION, "no_grasp_points", "no graspable cage-pinch points before the retrace")
+            pinch_px, cage_px = points
         plan = plan_cage_pinch_dilation(
             observation,
             self.backend.workspace,
@@ -132,11 +177,3 @@ class CableManipulation:
         pick = self.rng.integers(len(rows))
         return float(cols[pick]), float(rows[pick])
 
-
-def _around_trace_end(points: np.ndarray, span_px: float):
-    """Two trace points `span_px` apart along the trace around where it looped back: the stretch a partial dilation loosens."""
-    steps = np.linalg.norm(np.diff(points, axis=0), axis=1)
-    from_end = np.concatenate([[0.0], np.cumsum(steps[::-1])])[::-1]
-    cage = int(np.argmin(np.abs(from_end - span_px * 0.5)))
-    pinch = int(np.argmin(np.abs(from_end - span_px * 1.5)))
-    return points[pinch], points[cage]

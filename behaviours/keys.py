@@ -6,8 +6,9 @@ FAILURE = "/failure"  # behaviours.failures.FailureReason of the latest failure
 UNTANGLED = "/untangled"  # bool: the verify branch saw no knot on a complete trace
 CYCLE = "/cycle"  # int: untangling cycles started
 ACTIONS = "/actions"  # list of dicts: every manipulation attempted, with its outcome
+REFUSED = "/refused_in_a_row"  # int: manipulations refused (no plan, no grasp points) since the last one ran
 
-ALL = (OBSERVATION, ENDPOINTS, STATE, FAILURE, UNTANGLED, CYCLE, ACTIONS)
+ALL = (OBSERVATION, ENDPOINTS, STATE, FAILURE, UNTANGLED, CYCLE, ACTIONS, REFUSED)
 
 
 def reset_blackboard() -> None:
@@ -18,3 +19,4 @@ def reset_blackboard() -> None:
     py_trees.blackboard.Blackboard.set(CYCLE, 0)
     py_trees.blackboard.Blackboard.set(UNTANGLED, False)
     py_trees.blackboard.Blackboard.set(ACTIONS, [])
+    py_trees.blackboard.Blackboard.set(REFUSED, 0)

@@ -10,12 +10,25 @@ from behaviours.failures import FailureKind
 from behaviours.jobs import JobBehaviour
 
 
+REFUSALS = (FailureKind.PLANNING, FailureKind.PRECONDITION)  # the robot never moved: same look, same refusal
+
+
 class ManipulationAction(JobBehaviour):
-    """Runs `primitive(observation, state, cancel)`; the outcome is logged to /actions and the record."""
+    """Runs `primitive(observation, state, cancel)`; the outcome is logged to /actions and the record.
+
+    Refusals (no valid plan, no grasp points) are counted in /refused_in_a_row, since a refused
+    move leaves the cable as it was and the next look would refuse it again; any move that runs
+    resets the count.
+    """
 
     reads = (keys.OBSERVATION, keys.STATE)
-    writes = (keys.ACTIONS,)
+    writes = (keys.ACTIONS, keys.REFUSED)
     primitive = ""
+
+    def fail(self, kind: FailureKind, code: str, message: str) -> Status:
+        if kind in REFUSALS:
+            self.blackboard.set(keys.REFUSED, self.blackboard.get(keys.REFUSED) + 1)
+        return super().fail(kind, code, message)
 
     def inputs(self):
         return self.blackboard.get(keys.OBSERVATION), self.blackboard.get(keys.STATE)
@@ -32,6 +45,7 @@ class ManipulationAction(JobBehaviour):
         actions = list(self.blackboard.get(keys.ACTIONS))
         actions.append(entry)
         self.blackboard.set(keys.ACTIONS, actions)
+        self.blackboard.set(keys.REFUSED, 0)
         self.services.record.event("action", **entry)
         if outcome.ok:
             self.feedback_message = f"{self.primitive} done in {outcome.robot_seconds:.1f} robot s"
@@ -54,6 +68,23 @@ class Perturb(ManipulationAction):
         observation, near_px = inputs
         return self.services.manipulation.perturb(observation, near_px, cancel)
 
+
+class PerturbTangle(Perturb):
+    """Moves keep being refused on the same look: nudge the cable where they were aimed, for a new one.
+
+    Where: the knot's cage point if the state has one, else the trace's last point (where it left
+    the cable or looped back).
+    """
+
+    reads = (keys.OBSERVATION, keys.STATE)
+
+    def inputs(self):
+        state = self.blackboard.get(keys.STATE)
+        near_px = state.grasp.cage_px if state.grasp is not None else tuple(state.trace.points[-1])
+        return self.blackboard.get(keys.OBSERVATION), state, near_px
+
+    def work(self, inputs, cancel: threading.Event):
+        return self.services.manipulation.perturb_tangle(*inputs, cancel)
 
 class Expose(ManipulationAction):
     primitive = "exposure"

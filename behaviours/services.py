@@ -35,6 +35,9 @@ class ManipulationService(Protocol):
 
     def perturb(self, observation: Observation, near_px, cancel: threading.Event) -> ActionOutcome: ...
 
+    def perturb_tangle(self, observation: Observation, state: Any, near_px, cancel: threading.Event) -> ActionOutcome:
+        """Perturb at the graspable point of `state`'s trace nearest to `near_px` (where a refused move was aimed)."""
+
     def expose(self, observation: Observation, state: Any, cancel: threading.Event) -> ActionOutcome: ...
 
     def dilate(self, observation: Observation, state: Any, partial: bool, cancel: threading.Event) -> ActionOutcome: ...

@@ -23,13 +23,12 @@ import os
 import time
 from collections import defaultdict
 from dataclasses import dataclass, field
-from importlib import import_module
 from pathlib import Path
-from unittest import mock
 
 import numpy as np
 from tqdm import tqdm
 
+from app.wiring import grasp_requirements
 from config import AppConfig, RobotConfig, load_config
 from hardware.sim.backend import SimBackend, make_sim_backend
 from hardware.sim.scenes import SceneRejected, generate_valid_world, scene_config
@@ -45,15 +44,13 @@ from manipulation import (
 from manipulation.primitives import PERTURBATION_HALF_SIDE_M
 from perception.endpoints.mask import cable_mask
 from perception.state.cable_state import Crossing
+from perception.state.grasp_points import grasp_points
 from perception.topology import analyze, gauss_code_from_polyline
 
-# The package re-exports the function `grasp_points` under the module's own name: fetch the module.
-grasp_points_module = import_module("perception.state.grasp_points")
 RESULTS = Path(__file__).with_name("results") / "manipulation.md"
 MAX_EXPOSURES = 4  # exposure moves tried before an endpoint separation that still lacks an end
 EXIT_INSET_PX = 30.0  # the exposure grasp sits this far inside the image border along the cable
 TRUTH_TIME_LIMIT_S = 20.0
-CAGE_PINCH_MARGIN = 1.1  # cage and pinch points keep 10 % more than the grippers' minimum distance
 
 
 @dataclass
@@ -98,9 +95,9 @@ def knot_state(sim: SimBackend):
 def paper_grasp_points(sim: SimBackend, observation, robot_config: RobotConfig):
     """Pinch/cage pixels for the first knot, by the paper's rule (perception's) on the ground-truth code.
 
-    Perception keeps the cage `MIN_CAGE_PINCH_PX` (30 px, 2.9 cm) from the pinch, closer than the
-    grippers may come (`min_arm_separation_m`); here it keeps the grippers' distance plus
-    `CAGE_PINCH_MARGIN`, so the comparison measures the primitives rather than that mismatch.
+    The points meet the robot's grasp requirements (`app.wiring.grasp_requirements`: the grippers'
+    distance and room), as in a session, so the comparison measures the primitives rather than
+    a mismatch between the paper's 30 px and this robot.
     """
     report, code = knot_state(sim)
     if not report.knots:
@@ -113,11 +110,10 @@ def paper_grasp_points(sim: SimBackend, observation, robot_config: RobotConfig):
         for v in code.visits
     ]
     points, _ = chain_px(sim)
-    apart_px = max(grasp_points_module.MIN_CAGE_PINCH_PX, CAGE_PINCH_MARGIN * robot_config.min_arm_separation_m * sim.workspace.px_per_m)
-    with mock.patch.object(grasp_points_module, "MIN_CAGE_PINCH_PX", apart_px):
-        return grasp_points_module.grasp_points(
-            points, crossings, report.knots[0], cable_mask(observation.image), kept=[v.index for v in report.cancelled]
-        )
+    return grasp_points(
+        points, crossings, report.knots[0], cable_mask(observation.image), kept=[v.index for v in report.cancelled],
+        requirements=grasp_requirements(robot_config, sim.workspace),
+    )
 
 
 def visible_endpoints_px(sim: SimBackend) -> np.ndarray:

@@ -9,7 +9,7 @@ from manipulation.primitives import (
     plan_perturbation,
     plan_pick_and_place,
 )
-from manipulation.validation import check_clearance, validate
+from manipulation.validation import check_clearance, clearance_radius_m, validate
 
 __all__ = [
     "ExecutionResult",

@@ -35,7 +35,7 @@ DILATION_HEIGHT_M = 0.05  # the grippers pull apart this high, so the knot slide
 WIGGLE_STAGES = 4  # a wiggling pull zig-zags sideways this many times on its way
 WIGGLE_M = 0.01  # by this much either side of the pull line
 SEPARATION_HEIGHT_M = 0.4  # endpoint separation lifts this high (capped below the workspace ceiling) ...
-SEPARATION_MARGIN_M = 0.05  # ... and holds the ends this far inside the visible area's sides
+SEPARATION_MARGIN_M = 0.15  # ... and holds the ends this far inside the visible area's sides (a dropped pile pushes them out)
 SPAN_SLACK_FRACTION = 0.8  # lifted ends keep apart at most this share of what the cable's length allows
 EXPOSURE_PULL_M = 0.35  # an exposure move drags the cable this far toward the centre ...
 EXPOSURE_PULL_FRACTION = 0.8  # ... or this fraction of the way there, whichever is shorter
@@ -78,42 +78,53 @@ def plan_cage_pinch_dilation(
     if np.linalg.norm(apart) < 1e-3:
         return PlanFailure("degenerate_input", "the pinch and cage points coincide")
     direction = {"pinch": apart / np.linalg.norm(apart), "cage": -apart / np.linalg.norm(apart)}
-    arms = _arms_by_x({"pinch": pinch.position_m, "cage": cage.position_m})
     trace_between_m = abs(project_onto_trace(trace, at_px["pinch"])[1] - project_onto_trace(trace, at_px["cage"])[1]) / workspace.px_per_m
     wanted_m = PARTIAL_DILATION_M if partial else float(np.clip(trace_between_m, MIN_DILATION_M, MAX_DILATION_M))
     start = {role: (*picks[role].position_m[:2], DILATION_HEIGHT_M) for role in picks}
-    room = {role: _room_along(workspace, arms[role], start[role], direction[role], wanted_m) for role in picks}
-    share = _share_pull(wanted_m, room["pinch"], room["cage"])
-    if share["pinch"] + share["cage"] < MIN_EFFECTIVE_PULL_M:
-        return PlanFailure("unreachable", f"the grippers can separate only {share['pinch'] + share['cage']:.3f} m along the pull line")
-    def at(role: str, fraction: float, sway_m: np.ndarray) -> GripperTarget:
-        xy = np.add(start[role][:2], direction[role] * share[role] * fraction) + sway_m
-        return _target(arms[role], xy, DILATION_HEIGHT_M, picks[role].yaw_rad)
+    by_x = _arms_by_x({"pinch": pinch.position_m, "cage": cage.position_m})
 
-    stages = WIGGLE_STAGES if wiggle else 1
-    side = np.array([-direction["pinch"][1], direction["pinch"][0]])
-    pull = []
-    for stage in range(1, stages + 1):
-        sway = WIGGLE_M * (1 if stage % 2 else -1) * side if stage < stages else np.zeros(2)
-        pull.append(Waypoint((at("pinch", stage / stages, sway), at("cage", stage / stages, sway)), f"pull {stage}/{stages}"))
-    ends = [(t.arm, t.position_m[:2], t.yaw_rad) for t in pull[-1].targets]
-    steps = (
-        *_pick_steps(workspace, robot_config, [(arms["pinch"], pinch, GraspMode.PINCH), (arms["cage"], cage, GraspMode.CAGE)]),
-        Waypoint((at("pinch", 0.0, np.zeros(2)), at("cage", 0.0, np.zeros(2))), "lift"),
-        *pull,
-        *_put_down_steps(workspace, robot_config, ends),
-    )
-    parameters = {
-        "pinch_arm": arms["pinch"],
-        "cage_arm": arms["cage"],
-        "trace_between_m": trace_between_m,
-        "wanted_m": wanted_m,
-        "pull_m": share["pinch"] + share["cage"],
-        "partial": partial,
-        "pinch_px": tuple(float(v) for v in at_px["pinch"]),
-        "cage_px": tuple(float(v) for v in at_px["cage"]),
-    }
-    return _checked(Plan("partial_dilation" if partial else "cage_pinch_dilation", steps, workspace, robot_config, parameters))
+    def plan_with(arms: dict) -> Plan | PlanFailure:
+        room = {role: _room_along(workspace, arms[role], start[role], direction[role], wanted_m) for role in picks}
+        share = _share_pull(wanted_m, room["pinch"], room["cage"])
+        if share["pinch"] + share["cage"] < MIN_EFFECTIVE_PULL_M:
+            return PlanFailure("unreachable", f"the grippers can separate only {share['pinch'] + share['cage']:.3f} m along the pull line")
+
+        def at(role: str, fraction: float, sway_m: np.ndarray) -> GripperTarget:
+            xy = np.add(start[role][:2], direction[role] * share[role] * fraction) + sway_m
+            return _target(arms[role], xy, DILATION_HEIGHT_M, picks[role].yaw_rad)
+
+        stages = WIGGLE_STAGES if wiggle else 1
+        side = np.array([-direction["pinch"][1], direction["pinch"][0]])
+        pull = []
+        for stage in range(1, stages + 1):
+            sway = WIGGLE_M * (1 if stage % 2 else -1) * side if stage < stages else np.zeros(2)
+            pull.append(Waypoint((at("pinch", stage / stages, sway), at("cage", stage / stages, sway)), f"pull {stage}/{stages}"))
+        ends = [(t.arm, t.position_m[:2], t.yaw_rad) for t in pull[-1].targets]
+        steps = (
+            *_pick_steps(workspace, robot_config, [(arms["pinch"], pinch, GraspMode.PINCH), (arms["cage"], cage, GraspMode.CAGE)]),
+            Waypoint((at("pinch", 0.0, np.zeros(2)), at("cage", 0.0, np.zeros(2))), "lift"),
+            *pull,
+            *_put_down_steps(workspace, robot_config, ends),
+        )
+        parameters = {
+            "pinch_arm": arms["pinch"],
+            "cage_arm": arms["cage"],
+            "trace_between_m": trace_between_m,
+            "wanted_m": wanted_m,
+            "pull_m": share["pinch"] + share["cage"],
+            "partial": partial,
+            "pinch_px": tuple(float(v) for v in at_px["pinch"]),
+            "cage_px": tuple(float(v) for v in at_px["cage"]),
+        }
+        return _checked(Plan("partial_dilation" if partial else "cage_pinch_dilation", steps, workspace, robot_config, parameters))
+
+    # the left arm on the point with smaller x keeps the arms apart unless the points line up
+    # front to back; then the other assignment may be the one whose arms do not cross
+    first = plan_with(by_x)
+    if isinstance(first, PlanFailure) and first.reason == "arm_collision":
+        swapped = plan_with({"pinch": by_x["cage"], "cage": by_x["pinch"]})
+        return swapped if isinstance(swapped, Plan) else first
+    return first
 
 
 def plan_endpoint_separation(
@@ -203,16 +214,24 @@ def plan_perturbation(
     observation: Observation,
     workspace: Workspace,
     *,
-    endpoint_px,
+    endpoint_px=None,
     rng: np.random.Generator,
     robot_config: RobotConfig,
+    grasp_px=None,
+    trace_px: np.ndarray | None = None,
 ) -> Plan | PlanFailure:
-    """Pinch near an endpoint, lift, shift by a uniform random offset in a 10 cm square, put down.
+    """Pinch near an endpoint (or at `grasp_px`), lift, shift by a uniform random offset in a 10 cm square, put down.
 
-    Offsets whose target the arm cannot reach are redrawn, so the offset stays uniform over the
-    reachable part of the square.
+    Exactly one of `endpoint_px` (the pinch closes a little in from that tip) and `grasp_px` (it
+    closes there, along `trace_px` if given) says where. Offsets whose target the arm cannot
+    reach are redrawn, so the offset stays uniform over the reachable part of the square.
     """
-    pick = _endpoint_grasp(observation, workspace, np.asarray(endpoint_px, dtype=float))
+    if (endpoint_px is None) == (grasp_px is None):
+        raise ValueError("plan_perturbation needs exactly one of endpoint_px (grasp in from a tip) and grasp_px (grasp there)")
+    if endpoint_px is not None:
+        pick = _endpoint_grasp(observation, workspace, np.asarray(endpoint_px, dtype=float))
+    else:
+        pick = _grasp(observation, workspace, grasp_px, None if trace_px is None else as_trace(trace_px))
     if isinstance(pick, PlanFailure):
         return pick
     arm = _nearest_reaching_arm(workspace, [pick.position_m])

@@ -77,8 +77,7 @@ def check_clearance(
     closing = np.array([np.cos(yaw_rad), -np.sin(yaw_rad)])  # table yaw -> image direction
     along = np.array([-closing[1], closing[0]])
     half_open, half_width = FINGER_OPENING_M * scale / 2, FINGER_WIDTH_M * scale / 2
-    radius = CAGE_CLEARANCE_M * scale if mode is GraspMode.CAGE else float(np.hypot(half_open, half_width))
-    pixels = cable_pixels_near(cable_mask(observation, workspace), xy, radius)
+    pixels = cable_pixels_near(cable_mask(observation, workspace), xy, clearance_radius_m(mode) * scale)
     if mode is GraspMode.PINCH:
         offset = pixels - xy
         pixels = pixels[(np.abs(offset @ closing) <= half_open) & (np.abs(offset @ along) <= half_width)]
@@ -91,6 +90,13 @@ def check_clearance(
             f"closes (at most {MAX_FOREIGN_PIXELS})",
         )
     return None
+
+
+def clearance_radius_m(mode: GraspMode) -> float:
+    """How far from its centre a closing gripper can catch cable: the cage ring, or the open fingers' corners."""
+    if mode is GraspMode.CAGE:
+        return CAGE_CLEARANCE_M
+    return float(np.hypot(FINGER_OPENING_M / 2, FINGER_WIDTH_M / 2))
 
 
 def _own_stretch(xy: np.ndarray, along: np.ndarray, trace_px: np.ndarray | None, arc_px: float) -> np.ndarray:

@@ -65,10 +65,15 @@ class SimRobot(BimanualRobot):
         self.world.detach(arm)
 
     def home(self) -> None:
-        """Open both grippers, then park them above their bases, outside the camera's view."""
+        """Open both grippers, park them above their bases, outside the camera's view, and wait for the cable to rest.
+
+        A cable let go from a lift can still slide for a second or two; the next look must show
+        where it lies, not where it was falling through (up to `sim.settle_s`, counted as robot time).
+        """
         for arm in ARMS:
             self.release(arm)
         self._travel({arm: (self.world.park_position_m(arm), 0.0) for arm in ARMS})
+        self._robot_seconds += self.world.settle()
 
     @property
     def robot_seconds(self) -> float:

@@ -15,7 +15,7 @@ import numpy as np
 from hardware.workspace import Workspace
 from perception.endpoints.mask import cable_mask
 from perception.state.cable_state import CableState, Crossing, GraspPoints
-from perception.state.grasp_points import MIN_CAGE_PINCH_PX, grasp_points
+from perception.state.grasp_points import PAPER_REQUIREMENTS, GraspRequirements, grasp_points
 from perception.state.overunder import OverUnderClassifier, VisitLabel, classify_crossings, correct_pair
 from perception.topology import analyze, find_self_crossings, gauss_code_from_crossings, knots_by_rule
 from perception.tracing import TraceResult, trace
@@ -34,14 +34,15 @@ def estimate(
     classifier: OverUnderClassifier | None = None,
     topology_time_limit_s: float = TOPOLOGY_TIME_LIMIT_S,
     knot_rule: str = "invariants",
-    min_grasp_separation_px: float = MIN_CAGE_PINCH_PX,
+    grasp_requirements: GraspRequirements = PAPER_REQUIREMENTS,
 ) -> CableState:
     """Trace from `start_xy` ((x, y) px near an endpoint) and estimate the cable's state.
 
     `depth_m` ((H, W), along the optical axis) and `workspace` give the grasp points' table-frame
     positions; `classifier` defaults to the committed over/under model. `knot_rule` picks the knot
     the grasp points loosen: "invariants" (spans gated by the closure's invariants) or "heuristic"
-    (the paper's rule alone, for the baseline).
+    (the paper's rule alone, for the baseline); `grasp_requirements` what the robot's grippers need
+    of them (default: the paper's 30 px apart, no clearance check).
     """
     started = time.perf_counter()
     _check_depth(image, depth_m, workspace)  # before the trace, the slow part
@@ -54,7 +55,7 @@ def estimate(
         classifier=classifier,
         topology_time_limit_s=topology_time_limit_s,
         knot_rule=knot_rule,
-        min_grasp_separation_px=min_grasp_separation_px,
+        grasp_requirements=grasp_requirements,
     )
     return dataclasses.replace(state, elapsed_s=time.perf_counter() - started)
 
@@ -68,7 +69,7 @@ def estimate_from_trace(
     classifier: OverUnderClassifier | None = None,
     topology_time_limit_s: float = TOPOLOGY_TIME_LIMIT_S,
     knot_rule: str = "invariants",
-    min_grasp_separation_px: float = MIN_CAGE_PINCH_PX,
+    grasp_requirements: GraspRequirements = PAPER_REQUIREMENTS,
 ) -> CableState:
     """The state given a trace (a tracer's, or a ground-truth one for measuring the rest alone)."""
     started = time.perf_counter()
@@ -90,7 +91,7 @@ def estimate_from_trace(
             kept=[visit.index for visit in report.cancelled],
             depth_m=depth_m,
             workspace=workspace,
-            min_separation_px=min_grasp_separation_px,
+            requirements=grasp_requirements,
         )
     return CableState(traced, crossings, report, grasp, time.perf_counter() - started)
 
@@ -128,4 +129,4 @@ def _check_depth(image: np.ndarray, depth_m: np.ndarray | None, workspace: Works
         raise ValueError(f"depth_m has shape {np.shape(depth_m)} but the image has shape {np.shape(image)}; they must match")
 
 
-__all__ = ["CableState", "Crossing", "GraspPoints", "correct_pair", "default_classifier", "estimate", "estimate_from_trace"]
+__all__ = ["CableState", "Crossing", "GraspPoints", "GraspRequirements", "correct_pair", "default_classifier", "estimate", "estimate_from_trace"]

@@ -13,10 +13,17 @@ graspable the search steps on along the trace until something is. The cage keeps
 The paper's "graspable" limit (120 pixels in 20 x 20) is for its thinner cable at its image
 scale; here the limit is GRASPABLE_STRANDS lone-strand windows of the cable width measured in
 this image, so it follows the camera and the cable, and a point near a crossing never passes it.
+
+A 20 px window says nothing about a gripper wider than it: inside a dense knot a lone-strand
+window can sit a few millimetres from the next strand, where closing fingers or a cage ring
+would catch both. `GraspRequirements` carries what the robot's grippers need (their clearance
+radii and how far apart they must stay), so a point is graspable only where no other strand lies
+within its gripper's radius; the paper's rule is `PAPER_REQUIREMENTS` (no radius).
 """
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import cv2
 import numpy as np
@@ -33,16 +40,41 @@ GRASPABLE_STRANDS = 1.25  # a window with more cable than 1.25 lone strands hold
 CANDIDATE_SPACING_PX = 2.0
 TIE_PX = 8.0  # candidates this close to the best score are equal; the one farthest from crossings wins
 DEPTH_WINDOW_PX = 2  # median depth over a (2w+1)^2 window around a grasp pixel
+OWN_BAND_WIDTHS = 0.75  # cable pixels this many mask widths from the grasped stretch are that stretch; a strand
+# lying against it (centres one cable width apart) is not
+OWN_STRETCH_RADII = 1.6  # the grasped stretch: the trace within this many clearance radii of arc
+GRAZE_SHARE = 0.08  # other cable in a footprint: at most this share of a strand lying right across it
+FOOTPRINT_PIXEL_STRIDE = 2  # footprints count every second cable pixel each way (times 4), for speed
+RETRACE_SPAN_SEPARATIONS = 2.0  # retrace grasps search stretches this many gripper separations long
+FOOTPRINT_BLOCK = 32  # candidates per block when counting footprints: a short stretch, few pixels near it
+
+
+@dataclass(frozen=True)
+class GraspRequirements:
+    """What the grippers need of a cage-pinch pair, in image pixels (from whoever knows the robot).
+
+    `*_clearance_px`: no strand but the grasped one within this radius of that grasp (0: no check);
+    `reachable`: an (H, W) bool image of the pixels a gripper can reach (None: all of them).
+    """
+
+    min_separation_px: float
+    pinch_clearance_px: float
+    cage_clearance_px: float
+    reachable: np.ndarray | None
+
+
+PAPER_REQUIREMENTS = GraspRequirements(min_separation_px=MIN_CAGE_PINCH_PX, pinch_clearance_px=0.0, cage_clearance_px=0.0, reachable=None)
 
 
 class _Candidates:
     """Points every CANDIDATE_SPACING_PX along the trace with their graspability scores."""
 
-    def __init__(self, points_xy: np.ndarray, crossings: Sequence[Crossing], mask: np.ndarray):
+    def __init__(self, points_xy: np.ndarray, crossings: Sequence[Crossing], mask: np.ndarray, reachable: np.ndarray | None):
         steps = np.linalg.norm(np.diff(points_xy, axis=0), axis=1)
         self.trace_arc = np.concatenate([[0.0], np.cumsum(steps)])
         self.arc = np.arange(0.0, self.trace_arc[-1] + 1e-9, CANDIDATE_SPACING_PX)
         self.xy = np.column_stack([np.interp(self.arc, self.trace_arc, points_xy[:, k]) for k in (0, 1)])
+        self.mask = mask
         cable_px = _window_counts(mask, self.xy)
         crossing_xy = np.array([c.xy for c in crossings], np.float64).reshape(-1, 2)
         if len(crossing_xy):
@@ -50,7 +82,23 @@ class _Candidates:
         else:
             self.clearance = np.full(len(self.xy), np.inf)
         self.score = cable_px + CROSSING_PENALTY * (self.clearance < CROSSING_CLEARANCE_PX)
-        self.limit = GRASPABLE_STRANDS * WINDOW_PX * _cable_width_px(mask, self.xy)
+        self.width_px = _cable_width_px(mask, self.xy)
+        self.limit = GRASPABLE_STRANDS * WINDOW_PX * self.width_px
+        self.on_cable = _in_image(self.xy, mask.shape)
+        rows, cols = np.rint(self.xy[self.on_cable, 1]).astype(int), np.rint(self.xy[self.on_cable, 0]).astype(int)
+        self.on_cable[self.on_cable] = mask[rows, cols]  # a trace that strays off the cable offers no grasp there
+        if reachable is not None:
+            self.on_cable[self.on_cable] &= reachable[rows, cols][mask[rows, cols]]
+
+    def room_for(self, radius_px: float) -> np.ndarray:
+        """Which candidates a gripper of `radius_px` could close on without catching another strand."""
+        if radius_px <= 0:
+            return np.ones(len(self.xy), bool)
+        reach = int(round(OWN_STRETCH_RADII * radius_px / CANDIDATE_SPACING_PX))
+        foreign = _foreign_pixels(self.mask, self.xy, radius_px, OWN_BAND_WIDTHS * self.width_px, reach)
+        # at a crossing the other strand runs through the grasped stretch's own band, so the pixel
+        # count cannot see it there: a gripper needs its radius clear of every crossing as well
+        return (foreign <= GRAZE_SHARE * 2.0 * radius_px * self.width_px) & (self.clearance >= radius_px)
 
     def arc_of(self, crossing: Crossing) -> float:
         start = self.trace_arc[crossing.trace_index]
@@ -67,6 +115,10 @@ class _Candidates:
             return int(beyond[0])
         return self._best(inside) if np.any(inside) else None
 
+    def best_graspable(self, pool: np.ndarray) -> int | None:
+        graspable = pool & (self.score <= self.limit)
+        return self._best(graspable) if np.any(graspable) else None
+
     def _best(self, pool: np.ndarray) -> int:
         near_best = pool & (self.score <= np.min(self.score[pool]) + TIE_PX)
         return int(np.argmax(np.where(near_best, self.clearance, -np.inf)))
@@ -81,7 +133,7 @@ def grasp_points(
     kept: Sequence[int] | None = None,
     depth_m: np.ndarray | None = None,
     workspace: Workspace | None = None,
-    min_separation_px: float = MIN_CAGE_PINCH_PX,
+    requirements: GraspRequirements = PAPER_REQUIREMENTS,
 ) -> GraspPoints | None:
     """Pinch and cage points for `knot` (its start/end index `crossings`), or None if the trace has no room.
 
@@ -90,7 +142,7 @@ def grasp_points(
     points = np.asarray(points_xy, np.float64)
     if not 0 <= knot.start < knot.end < len(crossings):
         raise ValueError(f"knot span {knot.start}..{knot.end} does not index the {len(crossings)} crossings")
-    candidates = _Candidates(points, crossings, mask)
+    candidates = _Candidates(points, crossings, mask, requirements.reachable)
     kept = range(len(crossings)) if kept is None else sorted(kept)
     if knot.start not in kept or knot.end not in kept:
         raise ValueError(f"knot span {knot.start}..{knot.end} is not among the kept crossings")
@@ -99,19 +151,19 @@ def grasp_points(
     next_under_after = next((k for k in unders if k > knot.end), None)
     first_under_inside = next((k for k in unders if knot.start < k < knot.end), knot.end)
     total_arc = float(candidates.trace_arc[-1])
-    on_cable = _in_image(candidates.xy, mask.shape)
-    rows, cols = np.rint(candidates.xy[on_cable, 1]).astype(int), np.rint(candidates.xy[on_cable, 0]).astype(int)
-    on_cable[on_cable] = mask[rows, cols]  # a trace that strays off the cable offers no grasp there
+    on_cable = candidates.on_cable
     pinch = candidates.choose(
         candidates.arc_of(crossings[last_under_inside]),
         total_arc if next_under_after is None else candidates.arc_of(crossings[next_under_after]),
-        on_cable,
+        on_cable & candidates.room_for(requirements.pinch_clearance_px),
     )
     if pinch is None:
         return None
-    far_from_pinch = np.linalg.norm(candidates.xy - candidates.xy[pinch], axis=1) >= min_separation_px
+    far_from_pinch = np.linalg.norm(candidates.xy - candidates.xy[pinch], axis=1) >= requirements.min_separation_px
     cage = candidates.choose(
-        candidates.arc_of(crossings[knot.start]), candidates.arc_of(crossings[first_under_inside]), on_cable & far_from_pinch
+        candidates.arc_of(crossings[knot.start]),
+        candidates.arc_of(crossings[first_under_inside]),
+        on_cable & far_from_pinch & candidates.room_for(requirements.cage_clearance_px),
     )
     if cage is None:
         return None
@@ -125,6 +177,49 @@ def grasp_points(
     )
 
 
+def retrace_grasp_points(
+    points_xy: np.ndarray,
+    crossings: Sequence[Crossing],
+    mask: np.ndarray,
+    *,
+    requirements: GraspRequirements = PAPER_REQUIREMENTS,
+) -> tuple[tuple[float, float], tuple[float, float]] | None:
+    """(pinch, cage) pixels for loosening where a trace looped back on itself, or None if it has no room.
+
+    No knot is known there, only that the tracer lost the cable near its last point: the cage
+    goes on the most graspable point of the last stretch before it (RETRACE_SPAN_SEPARATIONS
+    gripper separations of arc), the pinch on the most graspable point of the stretch before
+    that, at least `min_separation_px` away, so pulling them apart loosens the cable leading in.
+    """
+    candidates = _Candidates(np.asarray(points_xy, np.float64), crossings, mask, requirements.reachable)
+    span = RETRACE_SPAN_SEPARATIONS * requirements.min_separation_px
+    end = float(candidates.trace_arc[-1])
+    cage = candidates.best_graspable(
+        candidates.on_cable & candidates.room_for(requirements.cage_clearance_px) & (candidates.arc >= end - span)
+    )
+    if cage is None:
+        return None
+    far_from_cage = np.linalg.norm(candidates.xy - candidates.xy[cage], axis=1) >= requirements.min_separation_px
+    before = (candidates.arc < candidates.arc[cage]) & (candidates.arc >= candidates.arc[cage] - span)
+    pinch = candidates.best_graspable(candidates.on_cable & candidates.room_for(requirements.pinch_clearance_px) & far_from_cage & before)
+    if pinch is None:
+        return None
+    return tuple(map(float, candidates.xy[pinch])), tuple(map(float, candidates.xy[cage]))
+
+
+def nearest_graspable(
+    points_xy: np.ndarray, crossings: Sequence[Crossing], mask: np.ndarray, near_xy, *, requirements: GraspRequirements
+) -> tuple[float, float] | None:
+    """The trace point nearest along the trace to `near_xy` that a pinch can take (a lone strand with room)."""
+    candidates = _Candidates(np.asarray(points_xy, np.float64), crossings, mask, requirements.reachable)
+    graspable = candidates.on_cable & candidates.room_for(requirements.pinch_clearance_px) & (candidates.score <= candidates.limit)
+    if not np.any(graspable):
+        return None
+    aim = int(np.argmin(np.linalg.norm(candidates.xy - np.asarray(near_xy, np.float64), axis=1)))
+    best = int(np.argmin(np.where(graspable, np.abs(candidates.arc - candidates.arc[aim]), np.inf)))
+    return float(candidates.xy[best, 0]), float(candidates.xy[best, 1])
+
+
 def _window_counts(mask: np.ndarray, xy: np.ndarray) -> np.ndarray:
     """Cable pixels in the WINDOW_PX square centred on each point (an integral image, one lookup each)."""
     integral = cv2.integral(mask.astype(np.uint8))
@@ -135,6 +230,35 @@ def _window_counts(mask: np.ndarray, xy: np.ndarray) -> np.ndarray:
     r0, r1 = np.clip(rows - half, 0, height), np.clip(rows + half, 0, height)
     c0, c1 = np.clip(cols - half, 0, width), np.clip(cols + half, 0, width)
     return (integral[r1, c1] - integral[r0, c1] - integral[r1, c0] + integral[r0, c0]).astype(np.float64)
+
+
+def _foreign_pixels(mask: np.ndarray, xy: np.ndarray, radius_px: float, band_px: float, reach: int) -> np.ndarray:
+    """Cable pixels within `radius_px` of each candidate that are not its own stretch of the trace.
+
+    A pixel is the candidate's own if it lies within `band_px` of a candidate at most `reach`
+    positions along the trace from it (the stretch the gripper closes on); every other cable
+    pixel inside the radius is another strand, or another cable. Candidates go in blocks that are
+    short stretches of trace, each against only the cable pixels near it.
+    """
+    stride = FOOTPRINT_PIXEL_STRIDE
+    rows, cols = np.nonzero(mask[::stride, ::stride])
+    pixels = stride * np.column_stack([cols, rows]).astype(np.float64)
+    foreign = np.zeros(len(xy))
+    for start in range(0, len(xy), FOOTPRINT_BLOCK):
+        block = np.arange(start, min(start + FOOTPRINT_BLOCK, len(xy)))
+        low, high = xy[block].min(axis=0) - radius_px, xy[block].max(axis=0) + radius_px
+        nearby = pixels[np.all((pixels >= low) & (pixels <= high), axis=1)]
+        if len(nearby) == 0:
+            continue
+        first, last = max(start - reach, 0), min(block[-1] + reach + 1, len(xy))
+        distance_sq = ((nearby[:, None] - xy[None, first:last]) ** 2).sum(axis=2)
+        band_cumulative = np.zeros((len(nearby), last - first + 1), np.int32)
+        np.cumsum(distance_sq <= band_px**2, axis=1, out=band_cumulative[:, 1:])
+        column = block - first
+        lo, hi = np.clip(column - reach, 0, last - first), np.clip(column + reach + 1, 0, last - first)
+        own = band_cumulative[:, hi] - band_cumulative[:, lo] > 0
+        foreign[block] = ((distance_sq[:, column] <= radius_px**2) & ~own).sum(axis=0)
+    return foreign * stride**2
 
 
 def _cable_width_px(mask: np.ndarray, xy: np.ndarray) -> float:

@@ -9,6 +9,8 @@ import numpy as np
 import pytest
 
 from behaviours import keys
+from behaviours.failures import FailureKind
+from behaviours.jobs import JobFailed
 from behaviours.services import Services, SessionClock
 
 
@@ -68,12 +70,17 @@ class ScriptedPerception:
 
 
 class RecordingManipulation:
-    def __init__(self, robot, outcome=None, block=None):
+    """Records each call; `refuse` names the moves for which no plan is found (they raise, as the planner's refusal does)."""
+
+    def __init__(self, robot, outcome=None, block=None, refuse=()):
         self.robot, self.calls, self.outcome, self.block = robot, [], outcome or Outcome(), block
+        self.refuse = set(refuse)
         self.cancelled = threading.Event()
 
     def _act(self, name, cancel):
         self.calls.append(name)
+        if name in self.refuse:
+            raise JobFailed(FailureKind.PLANNING, "no_clearance", f"no room for the grippers ({name})")
         if self.block is not None:
             while not cancel.is_set():
                 time.sleep(0.005)
@@ -84,6 +91,9 @@ class RecordingManipulation:
 
     def perturb(self, observation, near_px, cancel):
         return self._act("perturb", cancel)
+
+    def perturb_tangle(self, observation, state, near_px, cancel):
+        return self._act("perturb_tangle", cancel)
 
     def expose(self, observation, state, cancel):
         return self._act("expose", cancel)

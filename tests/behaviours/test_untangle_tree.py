@@ -92,6 +92,17 @@ def test_failed_dilation_is_recorded_and_retried_not_taken_for_no_knot(make_serv
     assert [a["reason"] for a in board.get(keys.ACTIONS)] == ["grasp_missed", "grasp_missed"]
 
 
+def test_refused_moves_give_way_to_a_perturbation_then_are_tried_again(make_services):
+    perception = ScriptedPerception(endpoints=[[(1, 1)]], states=[state(knots=1)])
+    services = make_services(perception)
+    services.manipulation.refuse = {"dilation"}
+    status, board = run(services, max_cycles=5)
+    assert services.manipulation.calls == ["dilation", "dilation", "perturb_tangle", "dilation", "dilation"]
+    assert [a["primitive"] for a in board.get(keys.ACTIONS)] == ["perturbation"]  # refusals never moved the robot
+    assert board.get(keys.REFUSED) == 2 and board.get(keys.FAILURE).code == "no_clearance"
+    assert status == Status.FAILURE
+
+
 def test_session_time_limit_stops_the_session(make_services):
     perception = ScriptedPerception(endpoints=[[(1, 1)]], states=[state(knots=1)])
     services = make_services(perception)

@@ -214,6 +214,48 @@ def test_grasp_points_lie_on_the_papers_strands(knot_scene, knot_state):
         assert 0.004 <= position_m[2] <= 0.02  # on the cable's top surface, not the table
 
 
+def _strand_beside(points, near_xy, offset_px, half_length_px=150.0):
+    """A straight second cable along the knot's outside at `near_xy`, `offset_px` from its centreline."""
+    k = int(np.argmin(np.linalg.norm(points - np.asarray(near_xy), axis=1)))
+    tangent = (points[k + 1] - points[k - 1]) / np.linalg.norm(points[k + 1] - points[k - 1])
+    normal = np.array([-tangent[1], tangent[0]])
+    normal = -normal if normal[1] > 0 else normal  # image up: away from the knot's top lobe
+    return points[k] + offset_px * normal + np.linspace(-half_length_px, half_length_px, 100)[:, None] * tangent
+
+
+def test_grasp_points_leave_the_grippers_room_beside_another_strand():
+    from app.wiring import grasp_requirements
+    from hardware.interfaces import GraspMode, Observation
+    from manipulation import check_clearance, grasp_pose
+    from perception.state.grasp_points import PAPER_REQUIREMENTS
+
+    config = load_config()
+    workspace = Workspace.from_config(config)
+    points, heights = _overhand(scale_px=30)
+    beside = _strand_beside(points, (515, 310), offset_px=16)  # 8 mm of table between the cables
+    view = render_cables(
+        [CableDrawing(points, heights, RADIUS_PX), CableDrawing(beside, np.zeros(len(beside)), RADIUS_PX)],
+        SHAPE_HW, config.appearance, px_per_m=1032.0, camera_height_m=1.0, rng=np.random.default_rng(0),
+    )
+    observation = Observation(view.image, view.depth_m.astype(np.float32), workspace.intrinsics, workspace.table_from_camera, 0.0)
+
+    def refusals(requirements):
+        state = estimate(
+            view.image, points[0], method="analytic", depth_m=view.depth_m, workspace=workspace,
+            classifier=ShadingStandIn(), grasp_requirements=requirements,
+        )
+        assert state.grasp is not None
+        found = []
+        for xy, mode in ((state.grasp.pinch_px, GraspMode.PINCH), (state.grasp.cage_px, GraspMode.CAGE)):
+            yaw = grasp_pose(observation, workspace, np.array(xy), state.trace.points).yaw_rad
+            failure = check_clearance(observation, workspace, np.array(xy), yaw, state.trace.points, mode)
+            found += [] if failure is None else [mode]
+        return found
+
+    assert refusals(PAPER_REQUIREMENTS) == [GraspMode.CAGE]  # a 20 px window cannot see the strand beside it
+    assert refusals(grasp_requirements(config.robot, workspace)) == []
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("method", ["analytic", "learned"])
 def test_the_committed_models_find_the_rendered_knot(knot_scene, method):
