@@ -70,18 +70,18 @@ class NoKnotOnCompleteTrace(_Check):
         return complete and no_knot, f"complete trace: {complete}, closure {state.topology.status}"
 
 
-class PlansRefused(_Check):
-    """The last `limit` manipulations in a row were refused: looking again would refuse the next one too."""
+class MovesStalled(_Check):
+    """The last `limit` moves left the cable as it was: the next look would lead to the same move."""
 
-    reads = (keys.REFUSED,)
+    reads = (keys.STALLED,)
 
     def __init__(self, name: str, limit: int):
         super().__init__(name)
         self.limit = limit
 
     def check(self):
-        refused = self.blackboard.get(keys.REFUSED)
-        return refused >= self.limit, f"{refused} refused in a row (limit {self.limit})"
+        stalled = self.blackboard.get(keys.STALLED)
+        return stalled >= self.limit, f"{stalled} stalled moves in a row (limit {self.limit})"
 
 
 class IsUntangled(_Check):

@@ -6,9 +6,9 @@ FAILURE = "/failure"  # behaviours.failures.FailureReason of the latest failure
 UNTANGLED = "/untangled"  # bool: the verify branch saw no knot on a complete trace
 CYCLE = "/cycle"  # int: untangling cycles started
 ACTIONS = "/actions"  # list of dicts: every manipulation attempted, with its outcome
-REFUSED = "/refused_in_a_row"  # int: manipulations refused (no plan, no grasp points) since the last one ran
+STALLED = "/stalled_moves"  # int: moves in a row that left the cable as it was (refused, or the grasp missed)
 
-ALL = (OBSERVATION, ENDPOINTS, STATE, FAILURE, UNTANGLED, CYCLE, ACTIONS, REFUSED)
+ALL = (OBSERVATION, ENDPOINTS, STATE, FAILURE, UNTANGLED, CYCLE, ACTIONS, STALLED)
 
 
 def reset_blackboard() -> None:
@@ -19,4 +19,4 @@ def reset_blackboard() -> None:
     py_trees.blackboard.Blackboard.set(CYCLE, 0)
     py_trees.blackboard.Blackboard.set(UNTANGLED, False)
     py_trees.blackboard.Blackboard.set(ACTIONS, [])
-    py_trees.blackboard.Blackboard.set(REFUSED, 0)
+    py_trees.blackboard.Blackboard.set(STALLED, 0)

@@ -11,23 +11,24 @@ from behaviours.jobs import JobBehaviour
 
 
 REFUSALS = (FailureKind.PLANNING, FailureKind.PRECONDITION)  # the robot never moved: same look, same refusal
+MISSES = ("grasp_missed",)  # the robot moved but never held the cable
 
 
 class ManipulationAction(JobBehaviour):
     """Runs `primitive(observation, state, cancel)`; the outcome is logged to /actions and the record.
 
-    Refusals (no valid plan, no grasp points) are counted in /refused_in_a_row, since a refused
-    move leaves the cable as it was and the next look would refuse it again; any move that runs
-    resets the count.
+    Moves that leave the cable as it was (refused: no valid plan, no grasp points; or run with a
+    missed grasp) are counted in /stalled_moves, since the next look would lead to the same move;
+    any other outcome resets the count.
     """
 
     reads = (keys.OBSERVATION, keys.STATE)
-    writes = (keys.ACTIONS, keys.REFUSED)
+    writes = (keys.ACTIONS, keys.STALLED)
     primitive = ""
 
     def fail(self, kind: FailureKind, code: str, message: str) -> Status:
         if kind in REFUSALS:
-            self.blackboard.set(keys.REFUSED, self.blackboard.get(keys.REFUSED) + 1)
+            self.blackboard.set(keys.STALLED, self.blackboard.get(keys.STALLED) + 1)
         return super().fail(kind, code, message)
 
     def inputs(self):
@@ -45,7 +46,8 @@ class ManipulationAction(JobBehaviour):
         actions = list(self.blackboard.get(keys.ACTIONS))
         actions.append(entry)
         self.blackboard.set(keys.ACTIONS, actions)
-        self.blackboard.set(keys.REFUSED, 0)
+        missed = not outcome.ok and outcome.reason in MISSES
+        self.blackboard.set(keys.STALLED, self.blackboard.get(keys.STALLED) + 1 if missed else 0)
         self.services.record.event("action", **entry)
         if outcome.ok:
             self.feedback_message = f"{self.primitive} done in {outcome.robot_seconds:.1f} robot s"

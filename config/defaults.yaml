@@ -51,7 +51,7 @@ session:
   seed: 0
   max_minutes: 15.0      # the paper's limit per rollout, on the session clock (robot + compute time)
   max_cycles: 60
-  refusals_before_perturbing: 2   # refused moves in a row (no room, no plan) before the untangling tree perturbs instead
+  stalled_moves_before_perturbing: 2   # moves in a row that left the cable as it was (refused, grasp missed) before the untangling tree perturbs instead
   snapshots: changes
   out_dir: runs
 yumi:                    # the real workcell; unused in simulation

@@ -90,7 +90,7 @@ class SessionConfig:
     seed: int = bounded(0, 2**31 - 1)
     max_minutes: float = bounded(0.01, 600.0)
     max_cycles: int = bounded(1, 1000)
-    refusals_before_perturbing: int = bounded(1, 100)
+    stalled_moves_before_perturbing: int = bounded(1, 100)
     snapshots: str = choice("every", "changes", "none")
     out_dir: str
 

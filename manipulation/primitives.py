@@ -119,9 +119,9 @@ def plan_cage_pinch_dilation(
         return _checked(Plan("partial_dilation" if partial else "cage_pinch_dilation", steps, workspace, robot_config, parameters))
 
     # the left arm on the point with smaller x keeps the arms apart unless the points line up
-    # front to back; then the other assignment may be the one whose arms do not cross
+    # front to back, or one lies beyond that arm's reach; then the other assignment may work
     first = plan_with(by_x)
-    if isinstance(first, PlanFailure) and first.reason == "arm_collision":
+    if isinstance(first, PlanFailure) and first.reason in ("arm_collision", "unreachable"):
         swapped = plan_with({"pinch": by_x["cage"], "cage": by_x["pinch"]})
         return swapped if isinstance(swapped, Plan) else first
     return first
@@ -139,7 +139,8 @@ def plan_endpoint_separation(
 
     The ends go to mirror points left and right of the workspace centre, as far apart as the
     reach and the view allow; with `cable_length_m` known, also short enough that the lifted
-    cable never pulls taut (`SPAN_SLACK_FRACTION`).
+    cable never pulls taut (`SPAN_SLACK_FRACTION`). Ends that lie farther apart than that come
+    closer: the lift is what sheds the loops.
     """
     ends_px = np.asarray(endpoints_px, dtype=float)
     if ends_px.shape != (2, 2):
@@ -161,8 +162,6 @@ def plan_endpoint_separation(
             raise ValueError(f"cable_length_m must be positive, got {cable_length_m}")
         height_m = min(height_m, SPAN_SLACK_FRACTION * cable_length_m / 4)
         half_span_m = min(half_span_m, SPAN_SLACK_FRACTION * (cable_length_m / 2 - height_m))
-        if half_span_m <= float(np.linalg.norm(np.subtract(picks[0].position_m[:2], picks[1].position_m[:2]))) / 2:
-            return PlanFailure("degenerate_input", f"a {cable_length_m:.2f} m cable has no room to pull its ends farther apart")
     spread = {"left": (-half_span_m, 0.0), "right": (half_span_m, 0.0)}
     steps = (
         *_pick_steps(workspace, robot_config, [(arm, by_arm[arm], GraspMode.PINCH) for arm in ARMS]),

@@ -6,10 +6,10 @@
       -> (knot: cage-pinch dilation)
       -> (no knot: endpoint separation, second look, no knot on a complete trace: untangled)
 
-One branch is ours, not the paper's: a refused move (no plan the grippers have room for, no
-grasp points) leaves the cable as it was, so the next look would only refuse it again; after
-`session.refusals_before_perturbing` refusals in a row the cycle perturbs the cable where the
-move was aimed instead, for a different look.
+One branch is ours, not the paper's: a move that leaves the cable as it was (refused for want
+of room, reach or grasp points, or whose grasp missed) would only be chosen again from the next
+look; after `session.stalled_moves_before_perturbing` of them in a row the cycle perturbs the
+cable where the move was aimed instead, for a different look.
 
 Each cycle ends by asking `Untangled?`; until it holds, `Retry` runs a fresh cycle. An action
 branch that fails records its typed reason and still ends the cycle (never falls through to the
@@ -21,7 +21,7 @@ import py_trees
 from py_trees.composites import Selector, Sequence
 from py_trees.decorators import FailureIsSuccess, Retry
 
-from behaviours.conditions import IsUntangled, KnotFound, MarkUntangled, NoKnotOnCompleteTrace, PlansRefused, StartCycle, TraceEndedBy
+from behaviours.conditions import IsUntangled, KnotFound, MarkUntangled, NoKnotOnCompleteTrace, MovesStalled, StartCycle, TraceEndedBy
 from behaviours.manipulation_actions import Dilate, Expose, Perturb, PerturbTangle, SeparateEndpoints
 from behaviours.perception_actions import Capture, DetectEndpoints, EstimateState
 from behaviours.time_limit import SessionTimeLimit
@@ -38,7 +38,7 @@ def create_untangle_tree(config: AppConfig) -> py_trees.behaviour.Behaviour:
             Capture("Capture"),
             _find_endpoints(),
             EstimateState("Trace"),
-            _respond_to_state(rule, config.session.refusals_before_perturbing),
+            _respond_to_state(rule, config.session.stalled_moves_before_perturbing),
             IsUntangled("Untangled?"),
         ],
     )
@@ -55,7 +55,7 @@ def _find_endpoints() -> py_trees.behaviour.Behaviour:
     return Selector("Find Endpoints", memory=True, children=[DetectEndpoints("Detect Endpoints"), perturb_and_look_again])
 
 
-def _respond_to_state(rule: str, refusals_before_perturbing: int) -> py_trees.behaviour.Behaviour:
+def _respond_to_state(rule: str, stalled_moves_before_perturbing: int) -> py_trees.behaviour.Behaviour:
     def branch(name, condition, action):
         return Sequence(name, memory=True, children=[condition, FailureIsSuccess(f"{action.name} Done", action)])
 
@@ -75,7 +75,7 @@ def _respond_to_state(rule: str, refusals_before_perturbing: int) -> py_trees.be
         "Respond To Trace",
         memory=True,
         children=[
-            branch("Unstick", PlansRefused("Moves Refused?", refusals_before_perturbing), PerturbTangle("Unsticking Perturbation")),
+            branch("Unstick", MovesStalled("Moves Stalled?", stalled_moves_before_perturbing), PerturbTangle("Unsticking Perturbation")),
             branch("Expose", TraceEndedBy("Trace Left Workspace?", "EDGE"), Expose("Exposure Move")),
             branch("Loosen", TraceEndedBy("Trace Retraced?", "RETRACE"), Dilate("Partial Dilation", partial=True)),
             branch("Untie", KnotFound("Knot Found?", rule), Dilate("Cage-Pinch Dilation", partial=False)),

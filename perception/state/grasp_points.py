@@ -97,8 +97,9 @@ class _Candidates:
         reach = int(round(OWN_STRETCH_RADII * radius_px / CANDIDATE_SPACING_PX))
         foreign = _foreign_pixels(self.mask, self.xy, radius_px, OWN_BAND_WIDTHS * self.width_px, reach)
         # at a crossing the other strand runs through the grasped stretch's own band, so the pixel
-        # count cannot see it there: a gripper needs its radius clear of every crossing as well
-        return (foreign <= GRAZE_SHARE * 2.0 * radius_px * self.width_px) & (self.clearance >= radius_px)
+        # count cannot see it there: a gripper needs its radius (and a cable width for the trace's
+        # error) clear of every crossing as well
+        return (foreign <= GRAZE_SHARE * 2.0 * radius_px * self.width_px) & (self.clearance >= radius_px + self.width_px)
 
     def arc_of(self, crossing: Crossing) -> float:
         start = self.trace_arc[crossing.trace_index]

@@ -11,7 +11,7 @@ from behaviours.ticking import tick_until_done
 from behaviours.trees import create_tree
 from config import load_config
 
-from conftest import Outcome, RecordingManipulation, ScriptedPerception, state
+from fakes import Outcome, RecordingManipulation, ScriptedPerception, state
 
 
 def run(services, *, max_cycles=10, max_minutes=15.0, max_ticks=2000):
@@ -99,8 +99,16 @@ def test_refused_moves_give_way_to_a_perturbation_then_are_tried_again(make_serv
     status, board = run(services, max_cycles=5)
     assert services.manipulation.calls == ["dilation", "dilation", "perturb_tangle", "dilation", "dilation"]
     assert [a["primitive"] for a in board.get(keys.ACTIONS)] == ["perturbation"]  # refusals never moved the robot
-    assert board.get(keys.REFUSED) == 2 and board.get(keys.FAILURE).code == "no_clearance"
+    assert board.get(keys.STALLED) == 2 and board.get(keys.FAILURE).code == "no_clearance"
     assert status == Status.FAILURE
+
+
+def test_missed_grasps_also_give_way_to_a_perturbation(make_services):
+    perception = ScriptedPerception(endpoints=[[(1, 1)]], states=[state(knots=1)])
+    services = make_services(perception)
+    services.manipulation.outcome = Outcome(ok=False, reason="grasp_missed", message="no cable at the cage")
+    run(services, max_cycles=3)
+    assert services.manipulation.calls == ["dilation", "dilation", "perturb_tangle"]
 
 
 def test_session_time_limit_stops_the_session(make_services):

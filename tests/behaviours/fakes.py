@@ -1,0 +1,116 @@
+"""Stand-ins for the services, scripted per test, so the tree's logic is checked without hardware."""
+import enum
+import threading
+import time
+from dataclasses import dataclass, field
+from types import SimpleNamespace
+
+import numpy as np
+
+from behaviours.failures import FailureKind
+from behaviours.jobs import JobFailed
+
+
+class End(enum.Enum):
+    ENDPOINT = 1
+    EDGE = 2
+    RETRACE = 3
+    FINISHED = 4
+
+
+def state(end="ENDPOINT", knots=0, knotted=None):
+    knotted = bool(knots) if knotted is None else knotted
+    return SimpleNamespace(
+        trace=SimpleNamespace(points=np.zeros((10, 2)), end=End[end]),
+        crossings=(),
+        topology=SimpleNamespace(
+            knots=tuple(range(knots)),
+            heuristic_knots=tuple(range(knots)),
+            knotted=knotted,
+            status="knotted" if knotted else "unknot",
+        ),
+        grasp=None,
+    )
+
+
+@dataclass
+class Outcome:
+    ok: bool = True
+    reason: str | None = None
+    message: str = ""
+    robot_seconds: float = 5.0
+
+
+class FakeRobot:
+    def __init__(self):
+        self.robot_seconds = 0.0
+
+
+class FakeCamera:
+    def capture(self):
+        return SimpleNamespace(image=np.zeros((8, 8), np.uint8))
+
+
+@dataclass
+class ScriptedPerception:
+    endpoints: list = field(default_factory=list)  # one entry per call: a list of (x, y)
+    states: list = field(default_factory=list)  # one entry per call: a state or an exception
+
+    def detect_endpoints(self, observation):
+        return self.endpoints.pop(0) if len(self.endpoints) > 1 else self.endpoints[0]
+
+    def estimate(self, observation, start_xy, endpoints):
+        item = self.states.pop(0) if len(self.states) > 1 else self.states[0]
+        if isinstance(item, Exception):
+            raise item
+        return item
+
+
+class RecordingManipulation:
+    """Records each call; `refuse` names the moves for which no plan is found (they raise, as the planner's refusal does)."""
+
+    def __init__(self, robot, outcome=None, block=None, refuse=()):
+        self.robot, self.calls, self.outcome, self.block = robot, [], outcome or Outcome(), block
+        self.refuse = set(refuse)
+        self.cancelled = threading.Event()
+
+    def _act(self, name, cancel):
+        self.calls.append(name)
+        if name in self.refuse:
+            raise JobFailed(FailureKind.PLANNING, "no_clearance", f"no room for the grippers ({name})")
+        if self.block is not None:
+            while not cancel.is_set():
+                time.sleep(0.005)
+            self.cancelled.set()
+            return Outcome(ok=False, reason="cancelled", message="pre-empted")
+        self.robot.robot_seconds += self.outcome.robot_seconds
+        return self.outcome
+
+    def perturb(self, observation, near_px, cancel):
+        return self._act("perturb", cancel)
+
+    def perturb_tangle(self, observation, state, near_px, cancel):
+        return self._act("perturb_tangle", cancel)
+
+    def expose(self, observation, state, cancel):
+        return self._act("expose", cancel)
+
+    def dilate(self, observation, state, partial, cancel):
+        return self._act("partial_dilation" if partial else "dilation", cancel)
+
+    def separate_endpoints(self, observation, state, cancel):
+        return self._act("separation", cancel)
+
+
+class ListRecord:
+    def __init__(self):
+        self.events = []
+
+    def event(self, event_type, **fields):
+        self.events.append((event_type, fields))
+
+    def save_observation(self, observation):
+        self.events.append(("observation", {}))
+
+    def save_state(self, observation, state):
+        self.events.append(("state", {}))
