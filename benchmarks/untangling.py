@@ -6,15 +6,18 @@ Each episode is one `app.session.run_session` on a held-out scene (seeds from 20
 default system (learned tracer, knot decisions from invariants) and the baseline (analytic
 tracer, the paper's heuristic knot rule) on the same scenes. Success = the ground truth is
 unknotted and the tree said so; a false termination = the tree said untangled but the cable is
-knotted. Writes benchmarks/results/untangling.md; session records go to --out.
+knotted. Each finished episode is appended to --episodes (JSON lines) at once, and a rerun skips
+the episodes already there, so an interrupted run loses nothing; the table in --results is
+built from that file. Session records go to --out.
 """
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from collections import Counter
 from concurrent.futures import ProcessPoolExecutor, as_completed
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from tqdm import tqdm
@@ -29,18 +32,31 @@ SYSTEMS = {
 }
 
 
+OUTCOMES = {
+    "success": "untied, and the tree said so",
+    "false_termination": "the tree said untangled, the cable is knotted",
+    "unverified": "untied, but the session ended before the tree said so",
+    "not_untied": "still knotted when the session ended",
+}
+
+
 @dataclass(frozen=True)
 class Episode:
     system: str
     tier: str
     seed: int
-    success: bool
-    false_termination: bool
-    result: str
+    max_minutes: float
+    outcome: str  # a key of OUTCOMES
+    result: str  # the session's own result: "success" or the last typed failure reason
     actions: int
     knots: int
     robot_minutes: float
     wall_seconds: float
+    failures: dict  # "kind/code" -> how often the session met it
+
+    @property
+    def success(self) -> bool:
+        return self.outcome == "success"
 
 
 def run_episode(system: str, tier: str, seed: int, out_dir: str, max_minutes: float) -> Episode:
@@ -58,24 +74,38 @@ def run_episode(system: str, tier: str, seed: int, out_dir: str, max_minutes: fl
     config = load_config(overrides=overrides)
     knots = sum(name != "0_1" for name in generate_valid_scene(tier, seed, config).expected)
     summary = run_session(config, printer=lambda *_: None)
+    if summary.untangled:
+        outcome = "success" if summary.ground_truth_unknotted else "false_termination"
+    else:
+        outcome = "unverified" if summary.ground_truth_unknotted else "not_untied"
     return Episode(
         system=system,
         tier=tier,
         seed=seed,
-        success=bool(summary.untangled and summary.ground_truth_unknotted),
-        false_termination=bool(summary.untangled and not summary.ground_truth_unknotted),
+        max_minutes=max_minutes,
+        outcome=outcome,
         result=summary.result,
         actions=len(summary.actions),
         knots=knots,
         robot_minutes=summary.robot_seconds / 60.0,
         wall_seconds=summary.wall_seconds,
+        failures=_failure_counts(Path(summary.folder) / "events.jsonl"),
     )
+
+
+def _failure_counts(events_path: Path) -> dict:
+    counts: Counter = Counter()
+    for line in events_path.read_text().splitlines():
+        event = json.loads(line)
+        if event["type"] == "failure":
+            counts[f"{event['kind']}/{event['code']}"] += 1
+    return dict(counts)
 
 
 def table(episodes: list[Episode], tiers: list[str]) -> str:
     lines = [
-        "| tier | system | success | false terminations | actions / episode | robot min / knot (successes) | wall s / episode | what the tree concluded |",
-        "| --- | --- | --- | --- | --- | --- | --- | --- |",
+        "| tier | system | success | false terminations | untied, not verified | still knotted | actions / episode | robot min / knot (successes) | wall s / episode |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     for tier in tiers:
         for system in SYSTEMS:
@@ -84,13 +114,38 @@ def table(episodes: list[Episode], tiers: list[str]) -> str:
                 continue
             wins = [e for e in runs if e.success]
             per_knot = sum(e.robot_minutes for e in wins) / max(1, sum(max(e.knots, 1) for e in wins))
-            outcomes = ", ".join(f"{k}: {v}" for k, v in Counter(e.result for e in runs).most_common())
+            count = Counter(e.outcome for e in runs)
             lines.append(
-                f"| {tier} | {system} | {len(wins)}/{len(runs)} | {sum(e.false_termination for e in runs)} | "
-                f"{sum(e.actions for e in runs) / len(runs):.1f} | {per_knot:.1f} | "
-                f"{sum(e.wall_seconds for e in runs) / len(runs):.0f} | {outcomes} |"
+                f"| {tier} | {system} | {len(wins)}/{len(runs)} | {count['false_termination']} | {count['unverified']} | "
+                f"{count['not_untied']} | {sum(e.actions for e in runs) / len(runs):.1f} | {per_knot:.1f} | "
+                f"{sum(e.wall_seconds for e in runs) / len(runs):.0f} |"
             )
     return "\n".join(lines)
+
+
+def failure_table(episodes: list[Episode], tiers: list[str]) -> str:
+    """How often each typed failure met the sessions, and how the episodes that did not succeed ended."""
+    lines = ["| tier | system | failures met (kind/code: times) | how unsuccessful episodes ended (session result: episodes) |", "| --- | --- | --- | --- |"]
+    for tier in tiers:
+        for system in SYSTEMS:
+            runs = [e for e in episodes if e.tier == tier and e.system == system]
+            if not runs:
+                continue
+            met: Counter = Counter()
+            for e in runs:
+                met.update(e.failures)
+            ended = Counter(e.result for e in runs if not e.success)
+            lines.append(
+                f"| {tier} | {system} | {', '.join(f'{k}: {v}' for k, v in met.most_common()) or '-'} | "
+                f"{', '.join(f'{k}: {v}' for k, v in ended.most_common()) or '-'} |"
+            )
+    return "\n".join(lines)
+
+
+def _load(path: Path) -> list[Episode]:
+    if not path.is_file():
+        return []
+    return [Episode(**json.loads(line)) for line in path.read_text().splitlines() if line.strip()]
 
 
 def main() -> None:
@@ -102,16 +157,27 @@ def main() -> None:
     parser.add_argument("--max-minutes", type=float, default=15.0)
     parser.add_argument("--out", default="runs/benchmark-untangling")
     parser.add_argument("--results", default=str(RESULTS / "untangling.md"))
+    parser.add_argument("--episodes-file", default=str(RESULTS / "untangling_episodes.jsonl"))
     args = parser.parse_args()
-    jobs = [(s, t, FIRST_SEED + i) for t in args.tiers for i in range(args.episodes) for s in args.systems]
-    episodes: list[Episode] = []
+    episodes_file = Path(args.episodes_file)
+    wanted = {(s, t, FIRST_SEED + i) for t in args.tiers for i in range(args.episodes) for s in args.systems}
+    done = {(e.system, e.tier, e.seed) for e in _load(episodes_file) if e.max_minutes == args.max_minutes}
+    jobs = sorted(wanted - done, key=lambda job: (job[1], job[2], job[0]))
     with ProcessPoolExecutor(max_workers=args.workers) as pool:
         futures = [pool.submit(run_episode, s, t, seed, args.out, args.max_minutes) for s, t, seed in jobs]
         for future in tqdm(as_completed(futures), total=len(futures), desc="episodes"):
-            episodes.append(future.result())
-    episodes.sort(key=lambda e: (e.tier, e.system, e.seed))
+            with episodes_file.open("a") as out:
+                out.write(json.dumps(asdict(future.result())) + "\n")
+    episodes = sorted(
+        (e for e in _load(episodes_file) if (e.system, e.tier, e.seed) in wanted and e.max_minutes == args.max_minutes),
+        key=lambda e: (e.tier, e.system, e.seed),
+    )
     command = "benchmarks/untangling.py " + " ".join(sys.argv[1:])
-    text = f"Command: `.venv/bin/python {command}`\n\n{table(episodes, args.tiers)}\n"
+    legend = "\n".join(f"- {name}: {meaning}" for name, meaning in OUTCOMES.items())
+    text = (
+        f"Command: `.venv/bin/python {command}` (sessions capped at {args.max_minutes:g} session minutes)\n\n"
+        f"{table(episodes, args.tiers)}\n\nOutcomes:\n{legend}\n\n{failure_table(episodes, args.tiers)}\n"
+    )
     Path(args.results).write_text(text)
     print(text)
 

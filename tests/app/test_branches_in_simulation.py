@@ -5,6 +5,7 @@ first look takes the branch under test. Cables are short and coarse (80 segments
 session to a few tens of seconds; one cycle is enough to see which move the tree chose.
 """
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -19,6 +20,7 @@ pytestmark = pytest.mark.slow
 
 SEGMENTS = 80
 SETTLE_S = 0.5
+DATA = Path(__file__).with_name("data")
 
 
 def _polyline(xy_m) -> np.ndarray:
@@ -28,17 +30,19 @@ def _polyline(xy_m) -> np.ndarray:
     return np.column_stack([np.interp(dense, knots, xy[:, 0]), np.interp(dense, knots, xy[:, 1])])
 
 
-def _session(tmp_path, xy_m, *, max_cycles: int = 1):
-    """One session on a single cable laid along `xy_m` (table metres), returning its summary and events."""
-    xy = _polyline(xy_m)
-    length_m = float(np.sum(np.linalg.norm(np.diff(xy, axis=0), axis=1)))
+def _session(tmp_path, cable_m, *, max_cycles: int = 1, segments: int = SEGMENTS):
+    """One session on a single cable along `cable_m` (table metres: (N, 2) on the table, or (N, 3)), with its events."""
+    cable_m = np.asarray(cable_m, dtype=float)
+    if cable_m.shape[1] == 2:
+        cable_m = np.column_stack([_polyline(cable_m), np.zeros(200)])
+    length_m = float(np.sum(np.linalg.norm(np.diff(cable_m, axis=0), axis=1)))
     config = load_config(
         overrides={
-            "cable": {"segments": SEGMENTS, "length_m": length_m},
+            "cable": {"segments": segments, "length_m": length_m},
             "session": {"out_dir": str(tmp_path), "max_cycles": max_cycles, "snapshots": "none"},
         }
     )
-    world = SimWorld.from_polylines(config, [np.column_stack([xy, np.full(len(xy), config.cable.radius_m)])])
+    world = SimWorld.from_polylines(config, [cable_m])  # heights below the cable's radius are raised to it
     world.settle(SETTLE_S)
     summary = run_session(config, printer=lambda *_: None, backend=backend_from_sim(make_sim_backend(config, world)))
     events = [json.loads(line) for line in open(f"{summary.folder}/events.jsonl")]
@@ -62,6 +66,14 @@ def test_trace_leaving_the_view_gets_an_exposure_move(tmp_path):
     summary, events = _session(tmp_path, [(-0.25, -0.1), (0.1, 0.05), (0.7, 0.1)])
     assert _states(events)[0]["trace_end"] == "EDGE"
     assert summary.actions[0]["primitive"] == "exposure" and summary.actions[0]["ok"]
+
+
+def test_trace_that_loops_back_gets_a_partial_dilation(tmp_path):
+    # a D3 cable caught mid-session (benchmark seed 2000) where the learned tracer loops back in the knots
+    cable_m = np.load(DATA / "retracing_cable_m.npy").astype(float)
+    summary, events = _session(tmp_path, cable_m, segments=120)
+    assert _states(events)[0]["trace_end"] == "RETRACE"
+    assert summary.actions[0]["primitive"] == "partial_dilation" and summary.actions[0]["ok"]
 
 
 def test_knot_gets_a_cage_pinch_dilation(tmp_path):
