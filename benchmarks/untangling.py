@@ -162,7 +162,8 @@ def main() -> None:
     episodes_file = Path(args.episodes_file)
     wanted = {(s, t, FIRST_SEED + i) for t in args.tiers for i in range(args.episodes) for s in args.systems}
     done = {(e.system, e.tier, e.seed) for e in _load(episodes_file) if e.max_minutes == args.max_minutes}
-    jobs = sorted(wanted - done, key=lambda job: (job[1], job[2], job[0]))
+    # one system at a time, tiers interleaved, so a run cut short still covers every tier
+    jobs = sorted(wanted - done, key=lambda job: (list(SYSTEMS).index(job[0]), job[2], job[1]))
     with ProcessPoolExecutor(max_workers=args.workers) as pool:
         futures = [pool.submit(run_episode, s, t, seed, args.out, args.max_minutes) for s, t, seed in jobs]
         for future in tqdm(as_completed(futures), total=len(futures), desc="episodes"):
