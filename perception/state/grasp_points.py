@@ -17,8 +17,8 @@ this image, so it follows the camera and the cable, and a point near a crossing 
 A 20 px window says nothing about a gripper wider than it: inside a dense knot a lone-strand
 window can sit a few millimetres from the next strand, where closing fingers or a cage ring
 would catch both. `GraspRequirements` carries what the robot's grippers need (their clearance
-radii and how far apart they must stay), so a point is graspable only where no other strand lies
-within its gripper's radius; the paper's rule is `PAPER_REQUIREMENTS` (no radius).
+radii, how far apart they must stay, where an arm reaches), so a point is graspable only where
+no other strand lies within its gripper's radius; the paper's rule is `PAPER_REQUIREMENTS`.
 """
 from __future__ import annotations
 
@@ -30,6 +30,7 @@ import numpy as np
 
 from hardware.workspace import Workspace
 from perception.state.cable_state import Crossing, GraspPoints
+from perception.state.footprint import foreign_pixels
 from perception.topology import KnotSpan
 
 WINDOW_PX = 20
@@ -44,14 +45,12 @@ OWN_BAND_WIDTHS = 0.75  # cable pixels this many mask widths from the grasped st
 # lying against it (centres one cable width apart) is not
 OWN_STRETCH_RADII = 1.6  # the grasped stretch: the trace within this many clearance radii of arc
 GRAZE_SHARE = 0.08  # other cable in a footprint: at most this share of a strand lying right across it
-FOOTPRINT_PIXEL_STRIDE = 2  # footprints count every second cable pixel each way (times 4), for speed
 RETRACE_SPAN_SEPARATIONS = 2.0  # retrace grasps search stretches this many gripper separations long
-FOOTPRINT_BLOCK = 32  # candidates per block when counting footprints: a short stretch, few pixels near it
 
 
 @dataclass(frozen=True)
 class GraspRequirements:
-    """What the grippers need of a cage-pinch pair, in image pixels (from whoever knows the robot).
+    """What the grippers need of grasp points, in image pixels (from whoever knows the robot).
 
     `*_clearance_px`: no strand but the grasped one within this radius of that grasp (0: no check);
     `reachable`: an (H, W) bool image of the pixels a gripper can reach (None: all of them).
@@ -84,18 +83,20 @@ class _Candidates:
         self.score = cable_px + CROSSING_PENALTY * (self.clearance < CROSSING_CLEARANCE_PX)
         self.width_px = _cable_width_px(mask, self.xy)
         self.limit = GRASPABLE_STRANDS * WINDOW_PX * self.width_px
-        self.on_cable = _in_image(self.xy, mask.shape)
-        rows, cols = np.rint(self.xy[self.on_cable, 1]).astype(int), np.rint(self.xy[self.on_cable, 0]).astype(int)
-        self.on_cable[self.on_cable] = mask[rows, cols]  # a trace that strays off the cable offers no grasp there
+        inside = _in_image(self.xy, mask.shape)
+        rows, cols = np.rint(self.xy[inside, 1]).astype(int), np.rint(self.xy[inside, 0]).astype(int)
+        usable = mask[rows, cols]  # a trace that strays off the cable offers no grasp there
         if reachable is not None:
-            self.on_cable[self.on_cable] &= reachable[rows, cols][mask[rows, cols]]
+            usable &= reachable[rows, cols]
+        self.on_cable = np.zeros(len(self.xy), bool)
+        self.on_cable[inside] = usable
 
     def room_for(self, radius_px: float) -> np.ndarray:
         """Which candidates a gripper of `radius_px` could close on without catching another strand."""
         if radius_px <= 0:
             return np.ones(len(self.xy), bool)
         reach = int(round(OWN_STRETCH_RADII * radius_px / CANDIDATE_SPACING_PX))
-        foreign = _foreign_pixels(self.mask, self.xy, radius_px, OWN_BAND_WIDTHS * self.width_px, reach)
+        foreign = foreign_pixels(self.mask, self.xy, radius_px, OWN_BAND_WIDTHS * self.width_px, reach)
         # at a crossing the other strand runs through the grasped stretch's own band, so the pixel
         # count cannot see it there: a gripper needs its radius (and a cable width for the trace's
         # error) clear of every crossing as well
@@ -231,35 +232,6 @@ def _window_counts(mask: np.ndarray, xy: np.ndarray) -> np.ndarray:
     r0, r1 = np.clip(rows - half, 0, height), np.clip(rows + half, 0, height)
     c0, c1 = np.clip(cols - half, 0, width), np.clip(cols + half, 0, width)
     return (integral[r1, c1] - integral[r0, c1] - integral[r1, c0] + integral[r0, c0]).astype(np.float64)
-
-
-def _foreign_pixels(mask: np.ndarray, xy: np.ndarray, radius_px: float, band_px: float, reach: int) -> np.ndarray:
-    """Cable pixels within `radius_px` of each candidate that are not its own stretch of the trace.
-
-    A pixel is the candidate's own if it lies within `band_px` of a candidate at most `reach`
-    positions along the trace from it (the stretch the gripper closes on); every other cable
-    pixel inside the radius is another strand, or another cable. Candidates go in blocks that are
-    short stretches of trace, each against only the cable pixels near it.
-    """
-    stride = FOOTPRINT_PIXEL_STRIDE
-    rows, cols = np.nonzero(mask[::stride, ::stride])
-    pixels = stride * np.column_stack([cols, rows]).astype(np.float64)
-    foreign = np.zeros(len(xy))
-    for start in range(0, len(xy), FOOTPRINT_BLOCK):
-        block = np.arange(start, min(start + FOOTPRINT_BLOCK, len(xy)))
-        low, high = xy[block].min(axis=0) - radius_px, xy[block].max(axis=0) + radius_px
-        nearby = pixels[np.all((pixels >= low) & (pixels <= high), axis=1)]
-        if len(nearby) == 0:
-            continue
-        first, last = max(start - reach, 0), min(block[-1] + reach + 1, len(xy))
-        distance_sq = ((nearby[:, None] - xy[None, first:last]) ** 2).sum(axis=2)
-        band_cumulative = np.zeros((len(nearby), last - first + 1), np.int32)
-        np.cumsum(distance_sq <= band_px**2, axis=1, out=band_cumulative[:, 1:])
-        column = block - first
-        lo, hi = np.clip(column - reach, 0, last - first), np.clip(column + reach + 1, 0, last - first)
-        own = band_cumulative[:, hi] - band_cumulative[:, lo] > 0
-        foreign[block] = ((distance_sq[:, column] <= radius_px**2) & ~own).sum(axis=0)
-    return foreign * stride**2
 
 
 def _cable_width_px(mask: np.ndarray, xy: np.ndarray) -> float:

@@ -54,3 +54,17 @@ def test_the_nearest_graspable_point_is_just_outside_the_crowd(scene):
     assert abs(found[0] - aim[0]) < (CROWDED[1] - CROWDED[0]) / 2 + radius + 10
     far = nearest_graspable(trace, (), mask, (640.0, 400.0), requirements=requirements)
     assert far == pytest.approx((640.0, 400.0), abs=3.0)  # an aim with room is kept
+
+
+@pytest.mark.parametrize("gap_px, expect_foreign", [(40, False), (14, True)])
+def test_footprint_counts_only_the_other_strand(gap_px, expect_foreign):
+    from perception.state.footprint import foreign_pixels
+
+    mask = np.zeros((200, 300), bool)
+    mask[96:105, 20:280] = True  # the grasped strand, 9 px wide, along y = 100
+    mask[96 + gap_px : 105 + gap_px, 100:200] = True  # another strand beside its middle
+    xy = np.column_stack([np.arange(20.0, 280.0, 2.0), np.full(130, 100.0)])  # the trace covers the whole strand
+    counts = foreign_pixels(mask, xy, radius_px=26.0, band_px=7.0, reach=20)
+    middle = counts[np.abs(xy[:, 0] - 150) < 10]
+    assert (middle > 50).all() if expect_foreign else (counts == 0).all()
+    assert (counts[xy[:, 0] < 60] == 0).all()  # far from the other strand, only its own cable
