@@ -183,12 +183,15 @@ def plan_exposure(
 ) -> Plan | PlanFailure:
     """Pinch the cable where the trace leaves the image and drag it toward the workspace centre.
 
-    With `trace_px`, a crowded exit point slides along the trace to the nearest one with room.
+    With `trace_px`, an exit beyond both arms' reach (the far corners of the view) moves back
+    along the trace to the last point an arm reaches, and a crowded one slides along the trace to
+    the nearest point with room.
     """
     if trace_px is None:
         pick = _grasp(observation, workspace, exit_px, None)
     else:
-        found = _grasp_along_trace(observation, workspace, exit_px, as_trace(trace_px), GraspMode.PINCH)
+        trace = as_trace(trace_px)
+        found = _grasp_along_trace(observation, workspace, _reachable_exit(workspace, trace, exit_px), trace, GraspMode.PINCH)
         pick = found if isinstance(found, PlanFailure) else found[0]
     if isinstance(pick, PlanFailure):
         return pick
@@ -322,6 +325,17 @@ def _grasp_along_trace(
                     if isinstance(pose, GraspPose):
                         return pose, candidate
     return PlanFailure(first.reason, f"{first.message}; no room within {MAX_GRASP_SLIDE_M * 100:.0f} cm along the trace either")
+
+
+def _reachable_exit(workspace: Workspace, trace: np.ndarray, exit_px) -> np.ndarray:
+    """The trace point nearest `exit_px` or before it along the trace that some arm reaches (else `exit_px`)."""
+    exit_xy = np.asarray(exit_px, dtype=float).reshape(-1)
+    upto = int(np.argmin(np.linalg.norm(trace - exit_xy, axis=1)))
+    table_m = workspace.pixel_to_table(trace[: upto + 1], None)
+    for index in range(upto, -1, -1):
+        if any(workspace.reaches(arm, table_m[index]) for arm in ARMS):
+            return exit_xy if index == upto else trace[index]
+    return exit_xy
 
 
 def _endpoint_grasp(observation: Observation, workspace: Workspace, tip_px: np.ndarray) -> GraspPose | PlanFailure:

@@ -29,7 +29,7 @@ CAGE_CAPSULE_LENGTH_RADII = 5.0
 CAGE_FRICTION = 0.02  # low, and given priority over the cable's friction, so the cable slides
 CAGE_MASS_KG = 0.02  # gravity-compensated; only its inertia against the weld matters
 
-TABLE_THICKNESS_M = 0.02
+TABLE_THICKNESS_M = 0.3  # thick, so a strand pressed into the table top is pushed back up, never out the bottom
 # Pinch and cage welds as stiff as the cable's edges (solref 2 dt) and nearly hard (impedance up to
 # 0.99): MuJoCo's default soft equality let a lifted pinch sag ~1 cm under the hanging cable.
 GRIP_SOLIMP = "0.95 0.99 0.001"
