@@ -77,11 +77,8 @@ def _reachable_pixels(workspace: Workspace) -> np.ndarray:
     """Pixels over table points that at least one arm reaches."""
     k = workspace.intrinsics
     cols, rows = np.meshgrid(np.arange(k.width_px, dtype=float), np.arange(k.height_px, dtype=float))
-    table = workspace.pixel_to_table(np.column_stack([cols.ravel(), rows.ravel()]), None)
-    reached = np.zeros(len(table), bool)
-    for base in workspace.arm_bases_m.values():
-        reached |= np.hypot(table[:, 0] - base[0], table[:, 1] - base[1]) <= workspace.reach_m
-    return reached.reshape(rows.shape)
+    table_m = workspace.pixel_to_table(np.column_stack([cols.ravel(), rows.ravel()]), None)
+    return workspace.reached_by_either(table_m).reshape(rows.shape)
 
 
 class CableManipulation:
@@ -120,7 +117,6 @@ class CableManipulation:
 
     def dilate(self, observation: Observation, state, partial: bool, cancel: threading.Event):
         from manipulation import plan_cage_pinch_dilation
-
         from perception.endpoints import cable_mask
         from perception.state.grasp_points import retrace_grasp_points
 

@@ -100,3 +100,8 @@ class Workspace:
     def reaches(self, arm: Arm, point_m) -> bool:
         base = self.arm_bases_m[arm]
         return float(np.hypot(point_m[0] - base[0], point_m[1] - base[1])) <= self.reach_m
+
+    def reached_by_either(self, points_m: np.ndarray) -> np.ndarray:
+        """(N,) bool: which of the (N, 2+) table points at least one arm reaches."""
+        xy = np.atleast_2d(np.asarray(points_m, dtype=float))[:, :2]
+        return np.any([np.hypot(*(xy - base).T) <= self.reach_m for base in self.arm_bases_m.values()], axis=0)

@@ -331,11 +331,10 @@ def _reachable_exit(workspace: Workspace, trace: np.ndarray, exit_px) -> np.ndar
     """The trace point nearest `exit_px` or before it along the trace that some arm reaches (else `exit_px`)."""
     exit_xy = np.asarray(exit_px, dtype=float).reshape(-1)
     upto = int(np.argmin(np.linalg.norm(trace - exit_xy, axis=1)))
-    table_m = workspace.pixel_to_table(trace[: upto + 1], None)
-    for index in range(upto, -1, -1):
-        if any(workspace.reaches(arm, table_m[index]) for arm in ARMS):
-            return exit_xy if index == upto else trace[index]
-    return exit_xy
+    reached = np.nonzero(workspace.reached_by_either(workspace.pixel_to_table(trace[: upto + 1], None)))[0]
+    if len(reached) == 0 or reached[-1] == upto:
+        return exit_xy
+    return trace[reached[-1]]
 
 
 def _endpoint_grasp(observation: Observation, workspace: Workspace, tip_px: np.ndarray) -> GraspPose | PlanFailure:

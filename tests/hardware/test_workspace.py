@@ -40,3 +40,8 @@ def test_targets_off_the_workspace_or_out_of_reach_are_refused(workspace):
         workspace.check_target(GripperTarget("right", (0.1, 0.0, 0.9)))
     with pytest.raises(UnreachableTarget, match="reach"):
         workspace.check_target(GripperTarget("left", (0.5, 0.37, 0.05)))
+
+
+def test_either_arm_reaching_a_point_is_enough(workspace):
+    points = np.array([[-0.75, -0.5], [0.75, -0.5], [0.0, 0.3], [0.5, 0.37], [-0.5, 0.37]])
+    assert workspace.reached_by_either(points).tolist() == [True, True, True, False, False]

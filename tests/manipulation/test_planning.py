@@ -242,6 +242,18 @@ def test_endpoint_separation_spreads_the_ends_inside_the_view(workspace, config,
     assert isinstance(plan.steps[-1], Home) and sum(isinstance(s, Release) for s in plan.steps) == 2
 
 
+def test_exposure_beyond_both_arms_grasps_the_last_reachable_trace_point(workspace, config, observe, straight_cable):
+    cable = straight_cable((0.0, -0.2), (0.6, 0.5), 0.004)  # leaves the view by its far corner
+    observation = observe([cable])
+    exit_m = np.array([0.488, 0.369])
+    assert not workspace.reached_by_either(exit_m[None])[0]
+    plan = plan_exposure(observation, workspace, exit_px=_px(workspace, exit_m), robot_config=config.robot, trace_px=_trace_px(workspace, cable))
+    assert isinstance(plan, Plan), plan
+    grasp_m = np.asarray(plan.parameters["grasp_m"])
+    assert workspace.reached_by_either(grasp_m[None])[0]
+    assert np.linalg.norm(grasp_m[:2] - exit_m) < 0.1  # as near the exit as the reach allows
+
+
 def test_exposure_drags_the_exit_point_toward_the_centre(workspace, config, observe, straight_cable):
     cable = straight_cable((0.2, 0.0), (0.6, 0.2), 0.004)
     observation = observe([cable])
