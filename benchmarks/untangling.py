@@ -113,11 +113,11 @@ def table(episodes: list[Episode], tiers: list[str]) -> str:
             if not runs:
                 continue
             wins = [e for e in runs if e.success]
-            per_knot = sum(e.robot_minutes for e in wins) / max(1, sum(max(e.knots, 1) for e in wins))
+            per_knot = f"{sum(e.robot_minutes for e in wins) / sum(max(e.knots, 1) for e in wins):.1f}" if wins else "-"
             count = Counter(e.outcome for e in runs)
             lines.append(
                 f"| {tier} | {system} | {len(wins)}/{len(runs)} | {count['false_termination']} | {count['unverified']} | "
-                f"{count['not_untied']} | {sum(e.actions for e in runs) / len(runs):.1f} | {per_knot:.1f} | "
+                f"{count['not_untied']} | {sum(e.actions for e in runs) / len(runs):.1f} | {per_knot} | "
                 f"{sum(e.wall_seconds for e in runs) / len(runs):.0f} |"
             )
     return "\n".join(lines)
@@ -158,25 +158,30 @@ def main() -> None:
     parser.add_argument("--out", default="runs/benchmark-untangling")
     parser.add_argument("--results", default=str(RESULTS / "untangling.md"))
     parser.add_argument("--episodes-file", default=str(RESULTS / "untangling_episodes.jsonl"))
+    parser.add_argument("--report", action="store_true", help="run nothing; tabulate every episode in --episodes-file at this cap")
     args = parser.parse_args()
     episodes_file = Path(args.episodes_file)
-    wanted = {(s, t, FIRST_SEED + i) for t in args.tiers for i in range(args.episodes) for s in args.systems}
-    done = {(e.system, e.tier, e.seed) for e in _load(episodes_file) if e.max_minutes == args.max_minutes}
-    # one system at a time, tiers interleaved, so a run cut short still covers every tier
-    jobs = sorted(wanted - done, key=lambda job: (list(SYSTEMS).index(job[0]), job[2], job[1]))
-    with ProcessPoolExecutor(max_workers=args.workers) as pool:
-        futures = [pool.submit(run_episode, s, t, seed, args.out, args.max_minutes) for s, t, seed in jobs]
-        for future in tqdm(as_completed(futures), total=len(futures), desc="episodes"):
-            with episodes_file.open("a") as out:
-                out.write(json.dumps(asdict(future.result())) + "\n")
+    if not args.report:
+        wanted = {(s, t, FIRST_SEED + i) for t in args.tiers for i in range(args.episodes) for s in args.systems}
+        done = {(e.system, e.tier, e.seed) for e in _load(episodes_file) if e.max_minutes == args.max_minutes}
+        # one system at a time, tiers interleaved, so a run cut short still covers every tier
+        jobs = sorted(wanted - done, key=lambda job: (list(SYSTEMS).index(job[0]), job[2], job[1]))
+        with ProcessPoolExecutor(max_workers=args.workers) as pool:
+            futures = [pool.submit(run_episode, s, t, seed, args.out, args.max_minutes) for s, t, seed in jobs]
+            for future in tqdm(as_completed(futures), total=len(futures), desc="episodes"):
+                with episodes_file.open("a") as out:
+                    out.write(json.dumps(asdict(future.result())) + "\n")
     episodes = sorted(
-        (e for e in _load(episodes_file) if (e.system, e.tier, e.seed) in wanted and e.max_minutes == args.max_minutes),
+        (e for e in _load(episodes_file) if e.tier in args.tiers and e.max_minutes == args.max_minutes),
         key=lambda e: (e.tier, e.system, e.seed),
     )
-    command = "benchmarks/untangling.py " + " ".join(sys.argv[1:])
+    seeds = sorted({e.seed for e in episodes})
     legend = "\n".join(f"- {name}: {meaning}" for name, meaning in OUTCOMES.items())
     text = (
-        f"Command: `.venv/bin/python {command}` (sessions capped at {args.max_minutes:g} session minutes)\n\n"
+        f"Episodes: `.venv/bin/python benchmarks/untangling.py --tiers {' '.join(args.tiers)} --episodes N "
+        f"--max-minutes {args.max_minutes:g}` (appends to {episodes_file.name}; "
+        f"`--report` rebuilds this table from it). Seeds {seeds[0] if seeds else '-'}-{seeds[-1] if seeds else '-'}; "
+        f"sessions capped at {args.max_minutes:g} session minutes (robot time + compute).\n\n"
         f"{table(episodes, args.tiers)}\n\nOutcomes:\n{legend}\n\n{failure_table(episodes, args.tiers)}\n"
     )
     Path(args.results).write_text(text)
