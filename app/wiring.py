@@ -23,11 +23,12 @@ def make_services(config: AppConfig, backend: Backend, record) -> Services:
     # against the ticking thread and the simulator and made a trace tens of times slower
     torch.set_num_threads(1)
     rng = np.random.default_rng(config.session.seed)
+    requirements = grasp_requirements(config.robot, backend.workspace)  # one reachable-pixel image for both
     return Services(
         camera=backend.camera,
         robot=backend.robot,
-        perception=CablePerception(config, backend.workspace),
-        manipulation=CableManipulation(config, backend, rng),
+        perception=CablePerception(config, backend.workspace, requirements),
+        manipulation=CableManipulation(config, backend, rng, requirements),
         record=record,
         clock=SessionClock(backend.robot),
         rng=rng,
@@ -35,9 +36,8 @@ def make_services(config: AppConfig, backend: Backend, record) -> Services:
 
 
 class CablePerception:
-    def __init__(self, config: AppConfig, workspace: Workspace):
-        self.config, self.workspace = config, workspace
-        self.requirements = grasp_requirements(config.robot, workspace)
+    def __init__(self, config: AppConfig, workspace: Workspace, requirements):
+        self.config, self.workspace, self.requirements = config, workspace, requirements
 
     def detect_endpoints(self, observation: Observation):
         from perception.endpoints import detect_endpoints
@@ -84,9 +84,8 @@ def _reachable_pixels(workspace: Workspace) -> np.ndarray:
 class CableManipulation:
     """Plans each primitive from the latest state, refuses a plan that cannot be made, executes the rest."""
 
-    def __init__(self, config: AppConfig, backend: Backend, rng: np.random.Generator):
-        self.config, self.backend, self.rng = config, backend, rng
-        self.requirements = grasp_requirements(config.robot, backend.workspace)
+    def __init__(self, config: AppConfig, backend: Backend, rng: np.random.Generator, requirements):
+        self.config, self.backend, self.rng, self.requirements = config, backend, rng, requirements
 
     def perturb(self, observation: Observation, near_px, cancel: threading.Event):
         from manipulation import plan_perturbation
