@@ -87,40 +87,35 @@ def main() -> None:
     config = load_config()
     workspace = Workspace.from_config(config)
     classifier = default_classifier()
-    episodes, rejected = [], 0
+    episodes, rejected = [], []
     jobs = [(tier, FIRST_SEED + k) for tier in TIERS for k in range(args.episodes)]
-    for tier, seed in tqdm(jobs, desc="episodes"):
-        world = _world(tier, seed, config)
-        if world is None:
-            rejected += 1
-            continue
+    for tier, seed, world in _worlds(jobs, "episodes", rejected, config):
         try:
             episodes.append(run_episode(tier, seed, world, config, workspace, classifier, args.method))
         except _NoEndInView:
             tqdm.write(f"{tier} seed {seed}: neither cable end is in view")
-            rejected += 1
+            rejected.append((tier, seed))
     endpoint_rows = [(e.tier, e.endpoints) for e in episodes]
     extra = [(tier, FIRST_SEED + k) for tier in ENDPOINT_TIERS for k in range(args.endpoint_episodes)]
-    for tier, seed in tqdm(extra, desc="endpoint-only episodes"):
-        world = _world(tier, seed, config)
-        if world is None:
-            rejected += 1
-            continue
+    for tier, seed, world in _worlds(extra, "endpoint-only episodes", rejected, config):
         observation = SimCamera(world, workspace, config.appearance, config.camera, seed=seed).capture()
         endpoint_rows.append((tier, endpoint_counts(observation.image, ground_truth(world, workspace), workspace)))
-    report = render(episodes, endpoint_rows, rejected, args)
+    report = render(episodes, endpoint_rows, len(rejected), args)
     RESULTS.parent.mkdir(parents=True, exist_ok=True)
     RESULTS.write_text(report)
     print(report)
 
 
-def _world(tier: str, seed: int, config):
-    """The settled scene world, or None when the scene library cannot build this seed."""
-    try:
-        return generate_valid_world(tier, seed, config).world
-    except (SceneRejected, ValueError) as error:
-        tqdm.write(f"{tier} seed {seed}: no scene ({error})")
-        return None
+def _worlds(jobs, desc: str, rejected: list, config):
+    """(tier, seed, settled world) per job the scene library can build; the others go to `rejected`."""
+    for tier, seed in tqdm(jobs, desc=desc):
+        try:
+            world = generate_valid_world(tier, seed, config).world
+        except (SceneRejected, ValueError) as error:
+            tqdm.write(f"{tier} seed {seed}: no scene ({error})")
+            rejected.append((tier, seed))
+            continue
+        yield tier, seed, world
 
 
 def run_episode(tier, seed, world, config, workspace, classifier, method) -> Episode:

@@ -13,7 +13,6 @@ so every epoch sees fresh noise and the stored PNGs stay small.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import NamedTuple
 
 import numpy as np
 
@@ -45,7 +44,8 @@ class SynthSpec:
     min_over_share: float = 0.67  # below this (e.g. a third strand on top) a crossing is ambiguous
 
 
-class Intersection(NamedTuple):
+@dataclass(frozen=True)
+class Intersection:
     """Cable `cable_a`'s segment `index_a` (at fraction `t_a`) crosses cable_b's segment index_b."""
 
     cable_a: int
@@ -58,16 +58,9 @@ class Intersection(NamedTuple):
 
 
 @dataclass(frozen=True)
-class Crossing:
+class Crossing(Intersection):
     """An intersection labelled from the rendered image: which visit the camera sees on top."""
 
-    cable_a: int
-    index_a: int
-    t_a: float
-    cable_b: int
-    index_b: int
-    t_b: float
-    xy: tuple[float, float]
     a_over: bool
     over_share: float  # share of the 3 x 3 pixels at the crossing that show the over strand
 
@@ -217,7 +210,7 @@ def label_crossing(view: RenderedView, arcs: list[np.ndarray], radii: tuple[floa
         near = np.abs(arc - _position(arcs[visit_cable], index, t)) <= radii[visit_cable] + 3
         counts.append(int(np.sum((cable == visit_cable) & near)))
     a_over = counts[0] >= counts[1]
-    return Crossing(*c, a_over=a_over, over_share=max(counts) / 9.0)
+    return Crossing(**vars(c), a_over=a_over, over_share=max(counts) / 9.0)
 
 
 def _appearance(rng: np.random.Generator, spec: SynthSpec) -> AppearanceConfig:
