@@ -56,6 +56,7 @@ class CablePerception:
             endpoints=list(endpoints_xy),
             topology_time_limit_s=self.config.perception.topology_time_limit_s,
             knot_rule=self.config.perception.knot_rule,
+            retrace_from_other_ends=self.config.perception.retrace_from_other_end,
             grasp_requirements=self.requirements,
         )
 

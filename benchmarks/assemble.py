@@ -1,5 +1,8 @@
 """Write BENCHMARKS.md from the result files the benchmark scripts wrote (each names its command).
 
+A script rewrites its result file on every run; what a person wrote about those figures lives
+beside it in `<name>_notes.md` and is placed after them, so a rerun never erases it.
+
     .venv/bin/python benchmarks/assemble.py
 """
 from pathlib import Path
@@ -30,6 +33,9 @@ def main() -> None:
     for title, name in SECTIONS:
         path = RESULTS / name
         body = path.read_text().strip() if path.exists() else "Not run yet."
+        notes = path.with_name(f"{path.stem}_notes.md")
+        if notes.exists():
+            body += "\n\n" + notes.read_text().strip()
         lines = body.splitlines()
         if lines and lines[0].startswith("# "):
             lines = lines[1:]

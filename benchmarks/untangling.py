@@ -3,8 +3,9 @@
     .venv/bin/python benchmarks/untangling.py --tiers D1 D2 D3 --episodes 15 --workers 2
 
 Each episode is one `app.session.run_session` on a held-out scene (seeds from 2000), with the
-default system (learned tracer, knot decisions from invariants) and the baseline (analytic
-tracer, the paper's heuristic knot rule) on the same scenes. Success = the ground truth is
+default system (learned tracer, knot decisions from invariants, a retraced trace retried from the
+other end), the same without that retry (`ours_one_end`, the paper's single trace per look), and
+the baseline (analytic tracer, the paper's heuristic knot rule) on the same scenes. Success = the ground truth is
 unknotted and the tree said so; a false termination = the tree said untangled but the cable is
 knotted. Each finished episode is appended to --episodes (JSON lines) at once, and a rerun skips
 the episodes already there, so an interrupted run loses nothing; the table in --results is
@@ -27,8 +28,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 RESULTS = Path(__file__).resolve().parent / "results"
 FIRST_SEED = 2000
 SYSTEMS = {
-    "ours": {"perception": {"tracer": "learned", "knot_rule": "invariants"}},
-    "baseline": {"perception": {"tracer": "analytic", "knot_rule": "heuristic"}},
+    "ours": {"perception": {"tracer": "learned", "knot_rule": "invariants", "retrace_from_other_end": True}},
+    "ours_one_end": {"perception": {"tracer": "learned", "knot_rule": "invariants", "retrace_from_other_end": False}},
+    "baseline": {"perception": {"tracer": "analytic", "knot_rule": "heuristic", "retrace_from_other_end": False}},
 }
 
 

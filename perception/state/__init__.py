@@ -18,7 +18,7 @@ from perception.state.cable_state import CableState, Crossing, GraspPoints
 from perception.state.grasp_points import PAPER_REQUIREMENTS, GraspRequirements, grasp_points
 from perception.state.overunder import OverUnderClassifier, VisitLabel, classify_crossings, correct_pair
 from perception.topology import analyze, find_self_crossings, gauss_code_from_crossings, knots_by_rule
-from perception.tracing import TraceResult, trace
+from perception.tracing import TraceEnd, TraceResult, trace
 
 TOPOLOGY_TIME_LIMIT_S = 1.0  # analyze()'s budget here keeps one estimate near 1.5 s; sessions pass their config's
 
@@ -35,6 +35,7 @@ def estimate(
     topology_time_limit_s: float = TOPOLOGY_TIME_LIMIT_S,
     knot_rule: str = "invariants",
     grasp_requirements: GraspRequirements = PAPER_REQUIREMENTS,
+    retrace_from_other_ends: bool = False,
 ) -> CableState:
     """Trace from `start_xy` ((x, y) px near an endpoint) and estimate the cable's state.
 
@@ -42,11 +43,14 @@ def estimate(
     positions; `classifier` defaults to the committed over/under model. `knot_rule` picks the knot
     the grasp points loosen: "invariants" (spans gated by the closure's invariants) or "heuristic"
     (the paper's rule alone, for the baseline); `grasp_requirements` what the robot's grippers need
-    of them (default: the paper's 30 px apart, no clearance check).
+    of them (default: the paper's 30 px apart, no clearance check). With `retrace_from_other_ends`,
+    a trace that runs back on itself is retried from each other endpoint (see `_from_other_ends`).
     """
     started = time.perf_counter()
     _check_depth(image, depth_m, workspace)  # before the trace, the slow part
     traced = trace(image, start_xy, method=method, endpoints=endpoints)
+    if retrace_from_other_ends and traced.end is TraceEnd.RETRACE:
+        traced = _from_other_ends(image, start_xy, traced, method, endpoints)
     state = estimate_from_trace(
         image,
         traced,
@@ -58,6 +62,25 @@ def estimate(
         grasp_requirements=grasp_requirements,
     )
     return dataclasses.replace(state, elapsed_s=time.perf_counter() - started)
+
+
+def _from_other_ends(image: np.ndarray, start_xy, first: TraceResult, method: str, endpoints) -> TraceResult:
+    """The first trace from another endpoint that reaches an end, else `first`.
+
+    A trace runs back on itself where it enters a dense knot and jumps to a parallel strand; entered
+    from the cable's other end the same knot is often traced through, and one more trace costs far
+    less robot time than the partial dilation a retrace would otherwise call for.
+    """
+    for other in endpoints or ():
+        if np.allclose(other, start_xy):
+            continue
+        try:
+            candidate = trace(image, other, method=method, endpoints=endpoints)
+        except ValueError:  # no cable under that endpoint after all: the first trace stands
+            continue
+        if candidate.end is TraceEnd.ENDPOINT:
+            return candidate
+    return first
 
 
 def estimate_from_trace(

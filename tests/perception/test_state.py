@@ -1,4 +1,6 @@
 """The cable state: over/under correction, crossing signs, knot and grasp points on a rendered knot."""
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -272,13 +274,41 @@ def test_the_committed_models_find_the_rendered_knot(knot_scene, method):
     assert state.topology.knotted and state.grasp is not None
 
 
-def test_an_unknotted_loop_has_no_knot_and_no_grasp():
+def _loop_with_crossings():
     s = np.linspace(0.0, 1.0, 400)
     loop = np.column_stack([300 + 400 * s + 80 * np.cos(4 * np.pi * s), 400 + 80 * np.sin(4 * np.pi * s)])
-    view = _render(loop, np.full(len(loop), 0.004) + 0.004 * (s > 0.5))
+    return loop, _render(loop, np.full(len(loop), 0.004) + 0.004 * (s > 0.5))
+
+
+def test_an_unknotted_loop_has_no_knot_and_no_grasp():
+    loop, view = _loop_with_crossings()
     state = estimate(view.image, loop[0], method="analytic", classifier=ShadingStandIn())
     assert len(state.crossings) >= 2
     assert not state.topology.knotted and state.topology.knots == () and state.grasp is None
+
+
+@pytest.mark.parametrize("retry", [True, False])
+def test_a_trace_that_runs_back_is_retried_from_the_other_end(monkeypatch, retry):
+    import perception.state
+
+    loop, view = _loop_with_crossings()
+    first, off_cable, other = tuple(loop[0]), (20.0, 20.0), tuple(loop[-1])
+    real_trace, starts = perception.state.trace, []
+
+    def trace_that_retraces_from_the_first_end(image, start_xy, **kwargs):
+        starts.append(tuple(start_xy))
+        result = real_trace(image, start_xy, **kwargs)  # raises for the start with no cable under it
+        return dataclasses.replace(result, end=TraceEnd.RETRACE) if tuple(start_xy) == first else result
+
+    monkeypatch.setattr(perception.state, "trace", trace_that_retraces_from_the_first_end)
+    state = estimate(view.image, first, method="analytic", endpoints=[first, off_cable, other],
+                     classifier=ShadingStandIn(), retrace_from_other_ends=retry)
+    if retry:
+        assert starts == [first, off_cable, other]
+        assert state.trace.end is TraceEnd.ENDPOINT and np.hypot(*(state.trace.points[0] - loop[-1])) < 5
+        assert len(state.crossings) >= 2
+    else:
+        assert starts == [first] and state.trace.end is TraceEnd.RETRACE
 
 
 # --- errors ---------------------------------------------------------------------------------
