@@ -37,7 +37,11 @@ def make_services(config: AppConfig, backend: Backend, record) -> Services:
 
 class CablePerception:
     def __init__(self, config: AppConfig, workspace: Workspace, requirements):
+        from perception.state import OtherEndRetry
+
         self.config, self.workspace, self.requirements = config, workspace, requirements
+        cable_length_px = config.cable.length_m * workspace.px_per_m
+        self.other_end_retry = OtherEndRetry(cable_length_px) if config.perception.retry_from_other_end else None
 
     def detect_endpoints(self, observation: Observation):
         from perception.endpoints import detect_endpoints
@@ -56,7 +60,7 @@ class CablePerception:
             endpoints=list(endpoints_xy),
             topology_time_limit_s=self.config.perception.topology_time_limit_s,
             knot_rule=self.config.perception.knot_rule,
-            retrace_from_other_ends=self.config.perception.retrace_from_other_end,
+            other_end_retry=self.other_end_retry,
             grasp_requirements=self.requirements,
         )
 

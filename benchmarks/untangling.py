@@ -28,9 +28,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 RESULTS = Path(__file__).resolve().parent / "results"
 FIRST_SEED = 2000
 SYSTEMS = {
-    "ours": {"perception": {"tracer": "learned", "knot_rule": "invariants", "retrace_from_other_end": True}},
-    "ours_one_end": {"perception": {"tracer": "learned", "knot_rule": "invariants", "retrace_from_other_end": False}},
-    "baseline": {"perception": {"tracer": "analytic", "knot_rule": "heuristic", "retrace_from_other_end": False}},
+    "ours": {"perception": {"tracer": "learned", "knot_rule": "invariants", "retry_from_other_end": True}},
+    "ours_one_end": {"perception": {"tracer": "learned", "knot_rule": "invariants", "retry_from_other_end": False}},
+    "baseline": {"perception": {"tracer": "analytic", "knot_rule": "heuristic", "retry_from_other_end": False}},
 }
 
 

@@ -41,7 +41,7 @@ robot:
 perception:
   tracer: learned
   knot_rule: invariants   # exact (knot invariants of the closure) or the paper's heuristic rule alone
-  retrace_from_other_end: true   # a trace that runs back on itself is retried from the other endpoint (the paper: partial dilation at once)
+  retry_from_other_end: true   # a trace that runs back on itself, or ends far shorter than cable.length_m, is traced again from the other endpoint (not in the paper)
   step_px: 12.0
   max_steps: 500
   topology_time_limit_s: 2.0

@@ -77,7 +77,7 @@ class RobotConfig:
 class PerceptionConfig:
     tracer: str = choice("learned", "analytic")
     knot_rule: str = choice("invariants", "heuristic")
-    retrace_from_other_end: bool
+    retry_from_other_end: bool
     step_px: float = bounded(4.0, 40.0)
     max_steps: int = bounded(10, 5000)
     topology_time_limit_s: float = bounded(0.05, 60.0)

@@ -9,9 +9,8 @@
 One branch is ours, not the paper's: a move that leaves the cable as it was (refused for want
 of room, reach or grasp points, or whose grasp missed) would only be chosen again from the next
 look; after `session.stalled_moves_before_perturbing` of them in a row the cycle perturbs the
-cable where the move was aimed instead, for a different look. A trace reaches the Loosen branch
-only after perception has retried it from the cable's other visible end, where
-`perception.retrace_from_other_end` is set (the default; the paper's single trace without it).
+cable where the move was aimed instead, for a different look. Perception may trace a look twice
+(`perception.retry_from_other_end`, see `perception.state.other_end`); the tree sees one trace.
 
 Each cycle ends by asking `Untangled?`; until it holds, `Retry` runs a fresh cycle. An action
 branch that fails records its typed reason and still ends the cycle (never falls through to the

@@ -18,7 +18,8 @@ from perception.state.cable_state import CableState, Crossing, GraspPoints
 from perception.state.grasp_points import PAPER_REQUIREMENTS, GraspRequirements, grasp_points
 from perception.state.overunder import OverUnderClassifier, VisitLabel, classify_crossings, correct_pair
 from perception.topology import analyze, find_self_crossings, gauss_code_from_crossings, knots_by_rule
-from perception.tracing import TraceEnd, TraceResult, trace
+from perception.state.other_end import OtherEndRetry, trace_with_retry
+from perception.tracing import TraceResult
 
 TOPOLOGY_TIME_LIMIT_S = 1.0  # analyze()'s budget here keeps one estimate near 1.5 s; sessions pass their config's
 
@@ -35,7 +36,7 @@ def estimate(
     topology_time_limit_s: float = TOPOLOGY_TIME_LIMIT_S,
     knot_rule: str = "invariants",
     grasp_requirements: GraspRequirements = PAPER_REQUIREMENTS,
-    retrace_from_other_ends: bool = False,
+    other_end_retry: OtherEndRetry | None = None,
 ) -> CableState:
     """Trace from `start_xy` ((x, y) px near an endpoint) and estimate the cable's state.
 
@@ -43,14 +44,12 @@ def estimate(
     positions; `classifier` defaults to the committed over/under model. `knot_rule` picks the knot
     the grasp points loosen: "invariants" (spans gated by the closure's invariants) or "heuristic"
     (the paper's rule alone, for the baseline); `grasp_requirements` what the robot's grippers need
-    of them (default: the paper's 30 px apart, no clearance check). With `retrace_from_other_ends`,
-    a trace that runs back on itself is retried from each other endpoint (see `_from_other_ends`).
+    of them (default: the paper's 30 px apart, no clearance check); `other_end_retry` when to
+    trace again from another endpoint (default: never, as the paper).
     """
     started = time.perf_counter()
     _check_depth(image, depth_m, workspace)  # before the trace, the slow part
-    traced = trace(image, start_xy, method=method, endpoints=endpoints)
-    if retrace_from_other_ends and traced.end is TraceEnd.RETRACE:
-        traced = _from_other_ends(image, start_xy, traced, method, endpoints)
+    traced = trace_with_retry(image, start_xy, method=method, endpoints=endpoints, retry=other_end_retry)
     state = estimate_from_trace(
         image,
         traced,
@@ -62,25 +61,6 @@ def estimate(
         grasp_requirements=grasp_requirements,
     )
     return dataclasses.replace(state, elapsed_s=time.perf_counter() - started)
-
-
-def _from_other_ends(image: np.ndarray, start_xy, first: TraceResult, method: str, endpoints) -> TraceResult:
-    """The first trace from another endpoint that reaches an end, else `first`.
-
-    A trace runs back on itself where it enters a dense knot and jumps to a parallel strand; entered
-    from the cable's other end the same knot is often traced through, and one more trace costs far
-    less robot time than the partial dilation a retrace would otherwise call for.
-    """
-    for other in endpoints or ():
-        if np.allclose(other, start_xy):
-            continue
-        try:
-            candidate = trace(image, other, method=method, endpoints=endpoints)
-        except ValueError:  # no cable under that endpoint after all: the first trace stands
-            continue
-        if candidate.end is TraceEnd.ENDPOINT:
-            return candidate
-    return first
 
 
 def estimate_from_trace(
@@ -152,4 +132,4 @@ def _check_depth(image: np.ndarray, depth_m: np.ndarray | None, workspace: Works
         raise ValueError(f"depth_m has shape {np.shape(depth_m)} but the image has shape {np.shape(image)}; they must match")
 
 
-__all__ = ["CableState", "Crossing", "GraspPoints", "GraspRequirements", "correct_pair", "default_classifier", "estimate", "estimate_from_trace"]
+__all__ = ["CableState", "Crossing", "GraspPoints", "GraspRequirements", "OtherEndRetry", "correct_pair", "default_classifier", "estimate", "estimate_from_trace"]

@@ -9,11 +9,16 @@ from hardware.workspace import Workspace
 
 @pytest.mark.parametrize("retry", [True, False])
 def test_perception_settings_reach_the_estimate(monkeypatch, retry):
-    config = load_config(overrides={"perception": {"tracer": "analytic", "knot_rule": "heuristic", "retrace_from_other_end": retry}})
+    config = load_config(overrides={"perception": {"tracer": "analytic", "knot_rule": "heuristic", "retry_from_other_end": retry},
+                                    "cable": {"length_m": 2.0}})
+    workspace = Workspace.from_config(config)
     seen = {}
     monkeypatch.setattr(perception.state, "estimate", lambda image, start_xy, **kwargs: seen.update(kwargs))
     observation = type("Observation", (), {"image": None, "depth_m": None})()
-    CablePerception(config, Workspace.from_config(config), requirements=None).estimate(observation, (1.0, 2.0), [(1.0, 2.0), (3.0, 4.0)])
-    assert seen["retrace_from_other_ends"] is retry
+    CablePerception(config, workspace, requirements=None).estimate(observation, (1.0, 2.0), [(1.0, 2.0), (3.0, 4.0)])
+    if retry:
+        assert seen["other_end_retry"].cable_length_px == pytest.approx(2.0 * workspace.px_per_m)
+    else:
+        assert seen["other_end_retry"] is None
     assert seen["method"] == "analytic" and seen["knot_rule"] == "heuristic"
     assert seen["endpoints"] == [(1.0, 2.0), (3.0, 4.0)]

@@ -7,7 +7,7 @@ import pytest
 from config import load_config
 from hardware.sim.rendering import CableDrawing, render_cables
 from hardware.workspace import Workspace
-from perception.state import estimate, estimate_from_trace
+from perception.state import OtherEndRetry, estimate, estimate_from_trace
 from perception.state.grasp_points import CROSSING_CLEARANCE_PX, MIN_CAGE_PINCH_PX
 from perception.state.overunder import correct_pair, mirrored_probability, visit_stretch
 from perception.topology import analyze, gauss_code_from_polyline
@@ -287,22 +287,37 @@ def test_an_unknotted_loop_has_no_knot_and_no_grasp():
     assert not state.topology.knotted and state.topology.knots == () and state.grasp is None
 
 
-@pytest.mark.parametrize("retry", [True, False])
+def _trace_result(end: TraceEnd, length_px: float) -> TraceResult:
+    return TraceResult(np.array([[0.0, 0.0], [length_px, 0.0]]), end, "analytic", 2, 0.0)
+
+
+def test_a_trace_is_retried_when_it_ran_back_or_skipped_part_of_the_cable():
+    retry = OtherEndRetry(cable_length_px=1000.0)
+    assert retry.wanted(_trace_result(TraceEnd.RETRACE, 900.0))
+    assert retry.wanted(_trace_result(TraceEnd.ENDPOINT, 500.0))  # reached an end having jumped half the cable
+    assert not retry.wanted(_trace_result(TraceEnd.ENDPOINT, 990.0))
+    assert not retry.wanted(_trace_result(TraceEnd.EDGE, 300.0))  # leaves the image from either end
+    assert not OtherEndRetry(cable_length_px=None).wanted(_trace_result(TraceEnd.ENDPOINT, 10.0))
+    with pytest.raises(ValueError, match="cable_length_px"):
+        OtherEndRetry(cable_length_px=0.0)
+
+
+@pytest.mark.parametrize("retry", [OtherEndRetry(), None])
 def test_a_trace_that_runs_back_is_retried_from_the_other_end(monkeypatch, retry):
-    import perception.state
+    import perception.state.other_end
 
     loop, view = _loop_with_crossings()
     first, off_cable, other = tuple(loop[0]), (20.0, 20.0), tuple(loop[-1])
-    real_trace, starts = perception.state.trace, []
+    real_trace, starts = perception.state.other_end.trace, []
 
     def trace_that_retraces_from_the_first_end(image, start_xy, **kwargs):
         starts.append(tuple(start_xy))
         result = real_trace(image, start_xy, **kwargs)  # raises for the start with no cable under it
         return dataclasses.replace(result, end=TraceEnd.RETRACE) if tuple(start_xy) == first else result
 
-    monkeypatch.setattr(perception.state, "trace", trace_that_retraces_from_the_first_end)
+    monkeypatch.setattr(perception.state.other_end, "trace", trace_that_retraces_from_the_first_end)
     state = estimate(view.image, first, method="analytic", endpoints=[first, off_cable, other],
-                     classifier=ShadingStandIn(), retrace_from_other_ends=retry)
+                     classifier=ShadingStandIn(), other_end_retry=retry)
     if retry:
         assert starts == [first, off_cable, other]
         assert state.trace.end is TraceEnd.ENDPOINT and np.hypot(*(state.trace.points[0] - loop[-1])) < 5
