@@ -34,6 +34,13 @@ SYSTEMS = {
 }
 
 
+WHAT_SYSTEMS_ARE = {
+    "ours": "learned tracer, knot decisions from invariants, a retraced or short trace traced again from the other end",
+    "ours_one_end": "ours without tracing again from the other end (one trace per look, as the paper)",
+    "baseline": "analytic tracer, the paper's heuristic knot rule, one trace per look",
+}
+assert WHAT_SYSTEMS_ARE.keys() == SYSTEMS.keys()
+
 OUTCOMES = {
     "success": "untied, and the tree said so",
     "false_termination": "the tree said untangled, the cable is knotted",
@@ -178,13 +185,14 @@ def main() -> None:
         key=lambda e: (e.tier, e.system, e.seed),
     )
     seeds = sorted({e.seed for e in episodes})
+    systems = "\n".join(f"- {name}: {meaning}" for name, meaning in WHAT_SYSTEMS_ARE.items())
     legend = "\n".join(f"- {name}: {meaning}" for name, meaning in OUTCOMES.items())
     text = (
         f"Episodes: `.venv/bin/python benchmarks/untangling.py --tiers {' '.join(args.tiers)} --episodes N "
         f"--max-minutes {args.max_minutes:g}` (appends to {episodes_file.name}; "
         f"`--report` rebuilds this table from it). Seeds {seeds[0] if seeds else '-'}-{seeds[-1] if seeds else '-'}; "
         f"sessions capped at {args.max_minutes:g} session minutes (robot time + compute).\n\n"
-        f"{table(episodes, args.tiers)}\n\nOutcomes:\n{legend}\n\n{failure_table(episodes, args.tiers)}\n"
+        f"Systems:\n{systems}\n\n{table(episodes, args.tiers)}\n\nOutcomes:\n{legend}\n\n{failure_table(episodes, args.tiers)}\n"
     )
     Path(args.results).write_text(text)
     print(text)
