@@ -5,8 +5,8 @@
 Each episode is one `app.session.run_session` on a held-out scene (seeds from 2000), with the
 default system (learned tracer, knot decisions from invariants, a retraced trace retried from the
 other end), the same without that retry (`ours_one_end`, the paper's single trace per look), and
-the baseline (analytic tracer, the paper's heuristic knot rule) on the same scenes. Success = the ground truth is
-unknotted and the tree said so; a false termination = the tree said untangled but the cable is
+the baseline (analytic tracer, the paper's heuristic knot rule) on the same scenes. Success = the
+ground truth is unknotted and the tree said so; a false termination = the tree said untangled but the cable is
 knotted. Each finished episode is appended to --episodes (JSON lines) at once, and a rerun skips
 the episodes already there, so an interrupted run loses nothing; the table in --results is
 built from that file. Session records go to --out.
@@ -27,19 +27,20 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 RESULTS = Path(__file__).resolve().parent / "results"
 FIRST_SEED = 2000
-SYSTEMS = {
-    "ours": {"perception": {"tracer": "learned", "knot_rule": "invariants", "retry_from_other_end": True}},
-    "ours_one_end": {"perception": {"tracer": "learned", "knot_rule": "invariants", "retry_from_other_end": False}},
-    "baseline": {"perception": {"tracer": "analytic", "knot_rule": "heuristic", "retry_from_other_end": False}},
+SYSTEMS = {  # name: (config overrides, what the report says it is)
+    "ours": (
+        {"perception": {"tracer": "learned", "knot_rule": "invariants", "retry_from_other_end": True}},
+        "learned tracer, knot decisions from invariants, a retraced or short trace traced again from the other end",
+    ),
+    "ours_one_end": (
+        {"perception": {"tracer": "learned", "knot_rule": "invariants", "retry_from_other_end": False}},
+        "ours without tracing again from the other end (one trace per look, as the paper)",
+    ),
+    "baseline": (
+        {"perception": {"tracer": "analytic", "knot_rule": "heuristic", "retry_from_other_end": False}},
+        "analytic tracer, the paper's heuristic knot rule, one trace per look",
+    ),
 }
-
-
-WHAT_SYSTEMS_ARE = {
-    "ours": "learned tracer, knot decisions from invariants, a retraced or short trace traced again from the other end",
-    "ours_one_end": "ours without tracing again from the other end (one trace per look, as the paper)",
-    "baseline": "analytic tracer, the paper's heuristic knot rule, one trace per look",
-}
-assert WHAT_SYSTEMS_ARE.keys() == SYSTEMS.keys()
 
 OUTCOMES = {
     "success": "untied, and the tree said so",
@@ -77,7 +78,7 @@ def run_episode(system: str, tier: str, seed: int, out_dir: str, max_minutes: fl
     from hardware.sim.scenes import generate_valid_scene
 
     overrides = {
-        **SYSTEMS[system],
+        **SYSTEMS[system][0],
         "session": {"scene": tier, "seed": seed, "out_dir": out_dir, "snapshots": "none", "max_minutes": max_minutes},
     }
     config = load_config(overrides=overrides)
@@ -185,7 +186,7 @@ def main() -> None:
         key=lambda e: (e.tier, e.system, e.seed),
     )
     seeds = sorted({e.seed for e in episodes})
-    systems = "\n".join(f"- {name}: {meaning}" for name, meaning in WHAT_SYSTEMS_ARE.items())
+    systems = "\n".join(f"- {name}: {meaning}" for name, (_, meaning) in SYSTEMS.items())
     legend = "\n".join(f"- {name}: {meaning}" for name, meaning in OUTCOMES.items())
     text = (
         f"Episodes: `.venv/bin/python benchmarks/untangling.py --tiers {' '.join(args.tiers)} --episodes N "
