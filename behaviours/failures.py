@@ -13,6 +13,7 @@ class FailureKind(enum.Enum):
     POSTCONDITION = "postcondition"  # the action ran but the world is not as intended
     CANCELLED = "cancelled"  # pre-empted by the tree
     TIME_LIMIT = "time_limit"  # the session ran out of time
+    CYCLE_LIMIT = "cycle_limit"  # the session used all its cycles (session.max_cycles)
 
 
 @dataclass(frozen=True)

@@ -18,6 +18,7 @@ SECTIONS = [
     ("Cable state: over/under, knot detection, endpoints, time", "perception_state.md"),
     ("Manipulation primitives", "manipulation.md"),
     ("Untangling sessions", "untangling.md"),
+    ("Untangling sessions at the paper's 15-minute limit", "untangling_paper_limit.md"),
 ]
 INTRO = """# Benchmarks
 

@@ -186,17 +186,29 @@ def main() -> None:
         key=lambda e: (e.tier, e.system, e.seed),
     )
     seeds = sorted({e.seed for e in episodes})
-    systems = "\n".join(f"- {name}: {meaning}" for name, (_, meaning) in SYSTEMS.items())
+    present = [name for name in SYSTEMS if any(e.system == name for e in episodes)]
+    systems = "\n".join(f"- {name}: {SYSTEMS[name][1]}" for name in present)
     legend = "\n".join(f"- {name}: {meaning}" for name, meaning in OUTCOMES.items())
     text = (
-        f"Episodes: `.venv/bin/python benchmarks/untangling.py --tiers {' '.join(args.tiers)} --episodes N "
-        f"--max-minutes {args.max_minutes:g}` (appends to {episodes_file.name}; "
+        f"Episodes: `{_command(args, present)}` (appends to {episodes_file.name}; "
         f"`--report` rebuilds this table from it). Seeds {seeds[0] if seeds else '-'}-{seeds[-1] if seeds else '-'}; "
         f"sessions capped at {args.max_minutes:g} session minutes (robot time + compute).\n\n"
         f"Systems:\n{systems}\n\n{table(episodes, args.tiers)}\n\nOutcomes:\n{legend}\n\n{failure_table(episodes, args.tiers)}\n"
     )
     Path(args.results).write_text(text)
     print(text)
+
+
+def _command(args: argparse.Namespace, systems: list[str]) -> str:
+    """The command that reproduces a report of `systems`, naming only what differs from the defaults."""
+    words = [".venv/bin/python benchmarks/untangling.py", "--tiers", *args.tiers, "--episodes N"]
+    if systems != list(SYSTEMS):
+        words += ["--systems", *systems]
+    words.append(f"--max-minutes {args.max_minutes:g}")
+    results, root = Path(args.results).resolve(), RESULTS.parents[1]
+    if results != RESULTS / "untangling.md":
+        words.append(f"--results {results.relative_to(root) if results.is_relative_to(root) else results}")
+    return " ".join(words)
 
 
 if __name__ == "__main__":

@@ -51,7 +51,7 @@ session:
   scene: D1
   seed: 0
   max_minutes: 15.0      # the paper's limit per rollout, on the session clock (robot + compute time)
-  max_cycles: 60
+  max_cycles: 200        # a guard against cycling without acting; at 60, 15-minute sessions ran out of cycles first
   stalled_moves_before_perturbing: 2   # moves in a row that left the cable as it was (refused, grasp missed) before the untangling tree perturbs instead
   snapshots: changes
   out_dir: runs

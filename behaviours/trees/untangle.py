@@ -12,20 +12,21 @@ look; after `session.stalled_moves_before_perturbing` of them in a row the cycle
 cable where the move was aimed instead, for a different look. Perception may trace a look twice
 (`perception.retry_from_other_end`, see `perception.state.other_end`); the tree sees one trace.
 
-Each cycle ends by asking `Untangled?`; until it holds, `Retry` runs a fresh cycle. An action
-branch that fails records its typed reason and still ends the cycle (never falls through to the
-next branch), so a failed dilation is retried from a new look rather than mistaken for "no knot".
+Each cycle ends by asking `Untangled?`; until it holds, `CycleLimit` (py_trees' Retry) runs a
+fresh cycle. An action branch that fails records its typed reason and still ends the cycle (never
+falls through to the next branch), so a failed dilation is retried from a new look rather than
+mistaken for "no knot".
 """
 from __future__ import annotations
 
 import py_trees
 from py_trees.composites import Selector, Sequence
-from py_trees.decorators import FailureIsSuccess, Retry
+from py_trees.decorators import FailureIsSuccess
 
 from behaviours.conditions import IsUntangled, KnotFound, MarkUntangled, NoKnotOnCompleteTrace, MovesStalled, StartCycle, TraceEndedBy
 from behaviours.manipulation_actions import Dilate, Expose, Perturb, PerturbTangle, SeparateEndpoints
 from behaviours.perception_actions import Capture, DetectEndpoints, EstimateState
-from behaviours.time_limit import SessionTimeLimit
+from behaviours.session_limits import CycleLimit, SessionTimeLimit
 from config import AppConfig
 
 
@@ -43,7 +44,7 @@ def create_untangle_tree(config: AppConfig) -> py_trees.behaviour.Behaviour:
             IsUntangled("Untangled?"),
         ],
     )
-    repeat = Retry("Until Untangled", cycle, num_failures=config.session.max_cycles)
+    repeat = CycleLimit("Until Untangled", cycle, max_cycles=config.session.max_cycles)
     return SessionTimeLimit("Untangling Session", repeat, limit_s=60.0 * config.session.max_minutes)
 
 

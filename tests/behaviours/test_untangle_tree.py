@@ -64,6 +64,10 @@ def test_a_knot_seen_again_after_separation_is_not_untangled(make_services):
     assert board.get(keys.CYCLE) == 3
 
 
+def _failures(services) -> list[tuple[str, str]]:
+    return [(event["kind"], event["code"]) for kind, event in services.record.events if kind == "failure"]
+
+
 def test_incomplete_trace_without_knot_is_not_called_untangled(make_services):
     services = make_services(ScriptedPerception(endpoints=[[(1, 1)]], states=[state(end="FINISHED")]))
     status, board = run(services, max_cycles=3)
@@ -71,14 +75,23 @@ def test_incomplete_trace_without_knot_is_not_called_untangled(make_services):
     assert board.get(keys.UNTANGLED) is False
 
 
+def test_running_out_of_cycles_ends_the_session_with_its_own_reason(make_services):
+    services = make_services(ScriptedPerception(endpoints=[[], [], []], states=[state()]))
+    services.manipulation.refuse = {"perturb"}
+    status, board = run(services, max_cycles=3)
+    assert status == Status.FAILURE
+    failure = board.get(keys.FAILURE)
+    assert (failure.kind.value, failure.code) == ("cycle_limit", "max_cycles")
+    assert "3 cycles" in failure.message and "no_clearance" in failure.message  # the last cycle's reason is kept
+    assert _failures(services)[-1] == ("cycle_limit", "max_cycles")
+
+
 def test_perception_error_ends_the_cycle_with_its_typed_reason(make_services):
     services = make_services(ScriptedPerception(endpoints=[[(1, 1)]], states=[ValueError("no cable near the start")]))
     status, board = run(services, max_cycles=2)
     assert status == Status.FAILURE
-    failure = board.get(keys.FAILURE)
-    assert (failure.kind.value, failure.code) == ("perception", "trace_failed")
-    assert "no cable near the start" in failure.message
-    assert ("failure", failure.to_json()) in services.record.events
+    assert _failures(services) == [("perception", "trace_failed")] * 2 + [("cycle_limit", "max_cycles")]
+    assert "no cable near the start" in board.get(keys.FAILURE).message
 
 
 def test_failed_dilation_is_recorded_and_retried_not_taken_for_no_knot(make_services):
@@ -88,7 +101,7 @@ def test_failed_dilation_is_recorded_and_retried_not_taken_for_no_knot(make_serv
     status, board = run(services, max_cycles=2)
     assert services.manipulation.calls == ["dilation", "dilation"]
     assert status == Status.FAILURE
-    assert board.get(keys.FAILURE).code == "grasp_missed"
+    assert ("execution", "grasp_missed") in _failures(services)
     assert [a["reason"] for a in board.get(keys.ACTIONS)] == ["grasp_missed", "grasp_missed"]
 
 
@@ -99,7 +112,7 @@ def test_refused_moves_give_way_to_a_perturbation_then_are_tried_again(make_serv
     status, board = run(services, max_cycles=5)
     assert services.manipulation.calls == ["dilation", "dilation", "perturb_tangle", "dilation", "dilation"]
     assert [a["primitive"] for a in board.get(keys.ACTIONS)] == ["perturbation"]  # refusals never moved the robot
-    assert board.get(keys.STALLED) == 2 and board.get(keys.FAILURE).code == "no_clearance"
+    assert board.get(keys.STALLED) == 2 and _failures(services)[-2] == ("planning", "no_clearance")
     assert status == Status.FAILURE
 
 
