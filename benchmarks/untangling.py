@@ -144,7 +144,7 @@ def failure_table(episodes: list[Episode], tiers: list[str]) -> str:
             met: Counter = Counter()
             for e in runs:
                 met.update(e.failures)
-            ended = Counter(e.result for e in runs if not e.success)
+            ended = Counter("said untangled (false termination)" if e.result == "success" else e.result for e in runs if not e.success)
             lines.append(
                 f"| {tier} | {system} | {', '.join(f'{k}: {v}' for k, v in met.most_common()) or '-'} | "
                 f"{', '.join(f'{k}: {v}' for k, v in ended.most_common()) or '-'} |"
