@@ -4,6 +4,8 @@ from __future__ import annotations
 import enum
 from dataclasses import asdict, dataclass
 
+from behaviours import keys
+
 
 class FailureKind(enum.Enum):
     PRECONDITION = "precondition"  # what the action needs is not there (no endpoint, no knot points)
@@ -28,3 +30,11 @@ class FailureReason:
 
     def __str__(self) -> str:
         return f"{self.kind.value}/{self.code} in '{self.behaviour}': {self.message}"
+
+
+def report_failure(behaviour, blackboard, record, kind: FailureKind, code: str, message: str) -> None:
+    """Put a typed reason where a session looks for it: the blackboard's FAILURE key, the record, the tree's feedback."""
+    reason = FailureReason(kind, code, message, behaviour.name)
+    blackboard.set(keys.FAILURE, reason)
+    record.event("failure", **reason.to_json())
+    behaviour.feedback_message = str(reason)

@@ -14,7 +14,7 @@ import py_trees
 from py_trees.common import Access, Status
 
 from behaviours import keys
-from behaviours.failures import FailureKind, FailureReason
+from behaviours.failures import FailureKind, report_failure
 
 
 class JobFailed(Exception):
@@ -71,10 +71,7 @@ class JobBehaviour(py_trees.behaviour.Behaviour):
             self.feedback_message = "cancelled"
 
     def fail(self, kind: FailureKind, code: str, message: str) -> Status:
-        reason = FailureReason(kind, code, message, self.name)
-        self.blackboard.set(keys.FAILURE, reason)
-        self.services.record.event("failure", **reason.to_json())
-        self.feedback_message = str(reason)
+        report_failure(self, self.blackboard, self.services.record, kind, code, message)
         return Status.FAILURE
 
     # what an exception that is not a JobFailed counts as (perception errors for perception jobs)

@@ -11,7 +11,7 @@ import py_trees
 from py_trees.common import Access, Status
 
 from behaviours import keys
-from behaviours.failures import FailureKind, FailureReason
+from behaviours.failures import FailureKind, FailureReason, report_failure
 
 
 class _LimitReporter:
@@ -24,10 +24,7 @@ class _LimitReporter:
         self.services = None
 
     def report(self, kind: FailureKind, code: str, message: str) -> None:
-        reason = FailureReason(kind, code, message, self.owner.name)
-        self.blackboard.set(keys.FAILURE, reason)
-        self.services.record.event("failure", **reason.to_json())
-        self.owner.feedback_message = str(reason)
+        report_failure(self.owner, self.blackboard, self.services.record, kind, code, message)
 
     def last_failure(self) -> FailureReason | None:
         return self.blackboard.get(keys.FAILURE) if self.blackboard.exists(keys.FAILURE) else None

@@ -6,8 +6,8 @@ Each episode is one `app.session.run_session` on a held-out scene (seeds from 20
 default system (learned tracer, knot decisions from invariants, a retraced trace retried from the
 other end), the same without that retry (`ours_one_end`, the paper's single trace per look), and
 the baseline (analytic tracer, the paper's heuristic knot rule) on the same scenes. Success = the
-ground truth is unknotted and the tree said so; a false termination = the tree said untangled but the cable is
-knotted. Each finished episode is appended to --episodes (JSON lines) at once, and a rerun skips
+ground truth is unknotted and the tree said so; a false termination = the tree said untangled but
+the cable is knotted. Each finished episode is appended to --episodes (JSON lines) at once, and a rerun skips
 the episodes already there, so an interrupted run loses nothing; the table in --results is
 built from that file. Session records go to --out.
 """

@@ -101,7 +101,7 @@ def test_failed_dilation_is_recorded_and_retried_not_taken_for_no_knot(make_serv
     status, board = run(services, max_cycles=2)
     assert services.manipulation.calls == ["dilation", "dilation"]
     assert status == Status.FAILURE
-    assert ("execution", "grasp_missed") in _failures(services)
+    assert _failures(services) == [("execution", "grasp_missed")] * 2 + [("cycle_limit", "max_cycles")]
     assert [a["reason"] for a in board.get(keys.ACTIONS)] == ["grasp_missed", "grasp_missed"]
 
 
