@@ -1,4 +1,4 @@
-"""The picture of one cycle's belief: trace (violet -> red), crossings (over green, under red), grasp points."""
+"""The picture of one cycle's belief: trace (violet -> red), crossings (over green, under red), grasp points, skipped cable."""
 from __future__ import annotations
 
 import cv2
@@ -8,6 +8,7 @@ from perception.tracing.overlay import draw_trace
 
 _OVER_BGR, _UNDER_BGR = (80, 200, 80), (60, 60, 230)
 _PINCH_BGR, _CAGE_BGR = (0, 220, 255), (255, 200, 0)
+_SKIPPED_BGR = (255, 0, 255)
 
 
 def draw_state(image: np.ndarray, state) -> np.ndarray:
@@ -22,9 +23,15 @@ def draw_state(image: np.ndarray, state) -> np.ndarray:
             centre = tuple(int(round(v)) for v in xy)
             cv2.drawMarker(picture, centre, colour, cv2.MARKER_CROSS, 18, 2)
             cv2.putText(picture, label, (centre[0] + 8, centre[1] - 8), cv2.FONT_HERSHEY_SIMPLEX, 0.6, colour, 2)
+    coverage = getattr(state, "coverage", None)
+    if coverage is not None and coverage.skipped_xy is not None:
+        centre = tuple(int(round(v)) for v in coverage.skipped_xy)
+        cv2.drawMarker(picture, centre, _SKIPPED_BGR, cv2.MARKER_DIAMOND, 18, 2)
     topology = state.topology
     caption = f"end {state.trace.end.name} | {len({c.crossing_id for c in state.crossings})} crossings | {topology.status}"
     if topology.name:
         caption += f" ({topology.name})"
+    if coverage is not None and coverage.untraced_px:
+        caption += f" | {coverage.untraced_px:.0f} px untraced"
     cv2.putText(picture, caption, (10, 24), cv2.FONT_HERSHEY_SIMPLEX, 0.7, (255, 255, 255), 2, cv2.LINE_AA)
     return picture

@@ -72,6 +72,7 @@ class SessionRecord:
             trace_points=len(state.trace.points),
             trace_end=state.trace.end.name,
             crossings=len(state.crossings),
+            untraced_px=round(float(state.coverage.untraced_px), 1),
             topology={"status": topology.status, "genus": topology.genus, "name": topology.name, "knots": len(topology.knots)},
         )
 

@@ -112,6 +112,14 @@ class CableManipulation:
         )
         return self._run(plan, cancel)
 
+    def perturb_skipped(self, observation: Observation, state, cancel: threading.Event):
+        from manipulation import plan_perturbation
+
+        if state.coverage.skipped_xy is None:
+            raise JobFailed(FailureKind.PRECONDITION, "nothing_skipped", "the trace left no visible cable out")
+        plan = plan_perturbation(observation, self.backend.workspace, grasp_px=state.coverage.skipped_xy, rng=self.rng, robot_config=self.config.robot)
+        return self._run(plan, cancel)
+
     def expose(self, observation: Observation, state, cancel: threading.Event):
         from manipulation import plan_exposure
 

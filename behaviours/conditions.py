@@ -49,25 +49,37 @@ class KnotFound(_Check):
         return bool(found), f"{len(found)} knot(s) by {self.rule}, closure {topology.status}"
 
 
-class NoKnotOnCompleteTrace(_Check):
-    """Untangled only when the whole cable was traced end to end and no knot is seen on it.
-
-    With invariants, "no knot" means the closure is exactly the unknot (an "unknown" verdict is
-    not enough); with the heuristic rule, that the rule finds no knot.
-    """
-
-    def __init__(self, name: str, rule: str):
-        super().__init__(name)
-        self.rule = rule
+class TraceSkippedCable(_Check):
+    """The trace reached an end but left visible cable untraced: a knot may lie in what it skipped."""
 
     def check(self):
         state = self.blackboard.get(keys.STATE)
-        complete = state.trace.end.name == "ENDPOINT"
+        skipped = state.trace.end.name == "ENDPOINT" and not state.coverage.whole
+        return skipped, f"{state.coverage.untraced_px:.0f} px of cable untraced"
+
+
+class NoKnotOnCompleteTrace(_Check):
+    """Untangled only when the cable was traced end to end and no knot is seen on it.
+
+    With invariants, "no knot" means the closure is exactly the unknot (an "unknown" verdict is
+    not enough); with the heuristic rule, that the rule finds no knot. With `whole_trace`, the
+    trace must also have left no visible cable untraced; without it (the paper), reaching an end
+    is enough.
+    """
+
+    def __init__(self, name: str, rule: str, whole_trace: bool):
+        super().__init__(name)
+        self.rule, self.whole_trace = rule, whole_trace
+
+    def check(self):
+        state = self.blackboard.get(keys.STATE)
+        complete = state.trace.end.name == "ENDPOINT" and (state.coverage.whole or not self.whole_trace)
         if self.rule == "invariants":
             no_knot = state.topology.knotted is False
         else:
             no_knot = not state.topology.heuristic_knots
-        return complete and no_knot, f"complete trace: {complete}, closure {state.topology.status}"
+        untraced = f", {state.coverage.untraced_px:.0f} px untraced" if self.whole_trace else ""
+        return complete and no_knot, f"complete trace: {complete}{untraced}, closure {state.topology.status}"
 
 
 class MovesStalled(_Check):

@@ -72,7 +72,7 @@ class EstimateState(JobBehaviour):
         topology = state.topology
         self.feedback_message = (
             f"trace {len(state.trace.points)} pts, end {state.trace.end.name}, "
-            f"{len(state.crossings)} crossing visits, {topology.status}"
+            f"{len(state.crossings)} crossing visits, {state.coverage.untraced_px:.0f} px untraced, {topology.status}"
         )
         return Status.SUCCESS
 

@@ -38,6 +38,9 @@ class ManipulationService(Protocol):
     def perturb_tangle(self, observation: Observation, state: Any, near_px, cancel: threading.Event) -> ActionOutcome:
         """Perturb at the graspable point of `state`'s trace nearest to `near_px` (where a refused move was aimed)."""
 
+    def perturb_skipped(self, observation: Observation, state: Any, cancel: threading.Event) -> ActionOutcome:
+        """Perturb at the visible cable `state`'s trace left out (`state.coverage.skipped_xy`)."""
+
     def expose(self, observation: Observation, state: Any, cancel: threading.Event) -> ActionOutcome: ...
 
     def dilate(self, observation: Observation, state: Any, partial: bool, cancel: threading.Event) -> ActionOutcome: ...

@@ -29,16 +29,16 @@ RESULTS = Path(__file__).resolve().parent / "results"
 FIRST_SEED = 2000
 SYSTEMS = {  # name: (config overrides, what the report says it is)
     "ours": (
-        {"perception": {"tracer": "learned", "knot_rule": "invariants", "retry_from_other_end": True}},
-        "learned tracer, knot decisions from invariants, a retraced or short trace traced again from the other end",
+        {"perception": {"tracer": "learned", "knot_rule": "invariants", "retry_from_other_end": True, "verify_whole_trace": True}},
+        "learned tracer, knot decisions from invariants, a retraced or incomplete trace traced again from the other end, untangled only on a whole trace",
     ),
     "ours_one_end": (
-        {"perception": {"tracer": "learned", "knot_rule": "invariants", "retry_from_other_end": False}},
+        {"perception": {"tracer": "learned", "knot_rule": "invariants", "retry_from_other_end": False, "verify_whole_trace": True}},
         "ours without tracing again from the other end (one trace per look, as the paper)",
     ),
     "baseline": (
-        {"perception": {"tracer": "analytic", "knot_rule": "heuristic", "retry_from_other_end": False}},
-        "analytic tracer, the paper's heuristic knot rule, one trace per look",
+        {"perception": {"tracer": "analytic", "knot_rule": "heuristic", "retry_from_other_end": False, "verify_whole_trace": False}},
+        "analytic tracer, the paper's heuristic knot rule, one trace per look, untangled on any trace that reaches an end",
     ),
 }
 

@@ -78,6 +78,7 @@ class PerceptionConfig:
     tracer: str = choice("learned", "analytic")
     knot_rule: str = choice("invariants", "heuristic")
     retry_from_other_end: bool
+    verify_whole_trace: bool
     step_px: float = bounded(4.0, 40.0)
     max_steps: int = bounded(10, 5000)
     topology_time_limit_s: float = bounded(0.05, 60.0)

@@ -6,11 +6,14 @@
       -> (knot: cage-pinch dilation)
       -> (no knot: endpoint separation, second look, no knot on a complete trace: untangled)
 
-One branch is ours, not the paper's: a move that leaves the cable as it was (refused for want
+Two branches are ours, not the paper's. A move that leaves the cable as it was (refused for want
 of room, reach or grasp points, or whose grasp missed) would only be chosen again from the next
 look; after `session.stalled_moves_before_perturbing` of them in a row the cycle perturbs the
-cable where the move was aimed instead, for a different look. Perception may trace a look twice
-(`perception.retry_from_other_end`, see `perception.state.other_end`); the tree sees one trace.
+cable where the move was aimed instead, for a different look. And with
+`perception.verify_whole_trace`, a trace that reached an end but skipped visible cable (jumped
+across a crossing past a loop) shows no knot it never saw: instead of verifying, the cycle
+perturbs the skipped cable, and verification needs a whole trace. Perception may trace a look
+twice (`perception.retry_from_other_end`, see `perception.state.other_end`); the tree sees one trace.
 
 Each cycle ends by asking `Untangled?`; until it holds, `CycleLimit` (py_trees' Retry) runs a
 fresh cycle. An action branch that fails records its typed reason and still ends the cycle (never
@@ -23,15 +26,15 @@ import py_trees
 from py_trees.composites import Selector, Sequence
 from py_trees.decorators import FailureIsSuccess
 
-from behaviours.conditions import IsUntangled, KnotFound, MarkUntangled, NoKnotOnCompleteTrace, MovesStalled, StartCycle, TraceEndedBy
-from behaviours.manipulation_actions import Dilate, Expose, Perturb, PerturbTangle, SeparateEndpoints
+from behaviours.conditions import IsUntangled, KnotFound, MarkUntangled, MovesStalled, NoKnotOnCompleteTrace, StartCycle, TraceEndedBy, TraceSkippedCable
+from behaviours.manipulation_actions import Dilate, Expose, Perturb, PerturbSkippedCable, PerturbTangle, SeparateEndpoints
 from behaviours.perception_actions import Capture, DetectEndpoints, EstimateState
 from behaviours.session_limits import CycleLimit, SessionTimeLimit
 from config import AppConfig
 
 
 def create_untangle_tree(config: AppConfig) -> py_trees.behaviour.Behaviour:
-    rule = config.perception.knot_rule
+    rule, whole_trace = config.perception.knot_rule, config.perception.verify_whole_trace
     cycle = Sequence(
         "Untangling Cycle",
         memory=True,
@@ -40,7 +43,7 @@ def create_untangle_tree(config: AppConfig) -> py_trees.behaviour.Behaviour:
             Capture("Capture"),
             _find_endpoints(),
             EstimateState("Trace"),
-            _respond_to_state(rule, config.session.stalled_moves_before_perturbing),
+            _respond_to_state(rule, whole_trace, config.session.stalled_moves_before_perturbing),
             IsUntangled("Untangled?"),
         ],
     )
@@ -57,7 +60,7 @@ def _find_endpoints() -> py_trees.behaviour.Behaviour:
     return Selector("Find Endpoints", memory=True, children=[DetectEndpoints("Detect Endpoints"), perturb_and_look_again])
 
 
-def _respond_to_state(rule: str, stalled_moves_before_perturbing: int) -> py_trees.behaviour.Behaviour:
+def _respond_to_state(rule: str, whole_trace: bool, stalled_moves_before_perturbing: int) -> py_trees.behaviour.Behaviour:
     def branch(name, condition, action):
         return Sequence(name, memory=True, children=[condition, FailureIsSuccess(f"{action.name} Done", action)])
 
@@ -69,10 +72,11 @@ def _respond_to_state(rule: str, stalled_moves_before_perturbing: int) -> py_tre
             Capture("Second Look"),
             DetectEndpoints("Detect Endpoints Again"),
             EstimateState("Trace Again"),
-            NoKnotOnCompleteTrace("No Knot On Complete Trace?", rule),
+            NoKnotOnCompleteTrace("No Knot On Complete Trace?", rule, whole_trace),
             MarkUntangled(),
         ],
     )
+    look_at_skipped = [branch("Look At Skipped", TraceSkippedCable("Trace Skipped Cable?"), PerturbSkippedCable("Perturb Skipped Cable"))]
     return Selector(
         "Respond To Trace",
         memory=True,
@@ -81,6 +85,7 @@ def _respond_to_state(rule: str, stalled_moves_before_perturbing: int) -> py_tre
             branch("Expose", TraceEndedBy("Trace Left Workspace?", "EDGE"), Expose("Exposure Move")),
             branch("Loosen", TraceEndedBy("Trace Retraced?", "RETRACE"), Dilate("Partial Dilation", partial=True)),
             branch("Untie", KnotFound("Knot Found?", rule), Dilate("Cage-Pinch Dilation", partial=False)),
+            *(look_at_skipped if whole_trace else []),
             FailureIsSuccess("Verify Done", verify),
         ],
     )

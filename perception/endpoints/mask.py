@@ -1,4 +1,4 @@
-"""Which pixels are cable: the one foreground rule shared by endpoint detection and grasp scoring.
+"""Which pixels are cable, and how wide it is: the one foreground rule shared by endpoint detection and grasp scoring.
 
 The table is dark foam and the cable bright. The threshold sits a fixed share of the way from the
 table's level (the median: most of the frame is table) to the cable's ridge (a top percentile),
@@ -37,3 +37,14 @@ def cable_mask(image: np.ndarray) -> np.ndarray:
     keep = np.zeros(count, bool)
     keep[1:] = stats[1:, cv2.CC_STAT_AREA] >= MIN_BLOB_PX
     return keep[labels]
+
+
+def cable_width_px(mask: np.ndarray, xy: np.ndarray) -> float:
+    """The cable's width: twice the median distance to the table at those of the (N, 2) (x, y) points on cable."""
+    distance = cv2.distanceTransform(mask.astype(np.uint8), cv2.DIST_L2, 5)
+    height, width = mask.shape
+    rows = np.clip(np.rint(xy[:, 1]).astype(int), 0, height - 1)
+    cols = np.clip(np.rint(xy[:, 0]).astype(int), 0, width - 1)
+    radii = distance[rows, cols]
+    radii = radii[radii > 0]
+    return 2.0 * float(np.median(radii)) if len(radii) else 0.0

@@ -2,8 +2,8 @@
 
 `estimate(image, start_xy)` traces the cable, finds where non-adjacent trace segments cross,
 classifies both visits of every crossing and corrects them against each other, builds the Gauss
-code with perception.topology (which also fixes the signs), analyses it, and picks cage and pinch
-points for the first knot.
+code with perception.topology (which also fixes the signs), analyses it, picks cage and pinch
+points for the first knot, and measures how much visible cable the trace left out.
 """
 from __future__ import annotations
 
@@ -15,6 +15,7 @@ import numpy as np
 from hardware.workspace import Workspace
 from perception.endpoints.mask import cable_mask
 from perception.state.cable_state import CableState, Crossing, GraspPoints
+from perception.state.coverage import Coverage, trace_coverage
 from perception.state.grasp_points import PAPER_REQUIREMENTS, GraspRequirements, grasp_points
 from perception.state.overunder import OverUnderClassifier, VisitLabel, classify_crossings, correct_pair
 from perception.topology import analyze, find_self_crossings, gauss_code_from_crossings, knots_by_rule
@@ -83,6 +84,7 @@ def estimate_from_trace(
     code = gauss_code_from_crossings(points, intersections, [first.over for first, _ in labels])
     crossings = tuple(_crossing(visit, intersections, labels) for visit in code.visits)
     report = analyze(code, time_limit_s=topology_time_limit_s)
+    mask = cable_mask(image)
     grasp = None
     knots = knots_by_rule(report, knot_rule)
     if knots:
@@ -90,13 +92,13 @@ def estimate_from_trace(
             points,
             crossings,
             knots[0],
-            cable_mask(image),
+            mask,
             kept=[visit.index for visit in report.cancelled],
             depth_m=depth_m,
             workspace=workspace,
             requirements=grasp_requirements,
         )
-    return CableState(traced, crossings, report, grasp, time.perf_counter() - started)
+    return CableState(traced, crossings, report, grasp, trace_coverage(mask, points), time.perf_counter() - started)
 
 
 def default_classifier() -> OverUnderClassifier:
@@ -132,4 +134,4 @@ def _check_depth(image: np.ndarray, depth_m: np.ndarray | None, workspace: Works
         raise ValueError(f"depth_m has shape {np.shape(depth_m)} but the image has shape {np.shape(image)}; they must match")
 
 
-__all__ = ["CableState", "Crossing", "GraspPoints", "GraspRequirements", "OtherEndRetry", "correct_pair", "default_classifier", "estimate", "estimate_from_trace"]
+__all__ = ["CableState", "Coverage", "Crossing", "GraspPoints", "GraspRequirements", "OtherEndRetry", "correct_pair", "default_classifier", "estimate", "estimate_from_trace"]

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from perception.state.coverage import Coverage
 from perception.topology import KnotSpan, TopologyReport
 from perception.tracing.result import TraceResult
 
@@ -46,4 +47,5 @@ class CableState:
     crossings: tuple[Crossing, ...]  # in trace order; the Gauss code topology was computed from
     topology: TopologyReport
     grasp: GraspPoints | None  # for the first knot in topology.knots; None when there is none
+    coverage: Coverage  # how much visible cable the trace left out
     elapsed_s: float

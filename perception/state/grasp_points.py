@@ -30,6 +30,7 @@ import numpy as np
 
 from hardware.workspace import Workspace
 from perception.state.cable_state import Crossing, GraspPoints
+from perception.endpoints.mask import cable_width_px
 from perception.state.footprint import foreign_pixels
 from perception.topology import KnotSpan
 
@@ -81,7 +82,7 @@ class _Candidates:
         else:
             self.clearance = np.full(len(self.xy), np.inf)
         self.score = cable_px + CROSSING_PENALTY * (self.clearance < CROSSING_CLEARANCE_PX)
-        self.width_px = _cable_width_px(mask, self.xy)
+        self.width_px = cable_width_px(mask, self.xy)
         self.limit = GRASPABLE_STRANDS * WINDOW_PX * self.width_px
         inside = _in_image(self.xy, mask.shape)
         rows, cols = np.rint(self.xy[inside, 1]).astype(int), np.rint(self.xy[inside, 0]).astype(int)
@@ -232,17 +233,6 @@ def _window_counts(mask: np.ndarray, xy: np.ndarray) -> np.ndarray:
     r0, r1 = np.clip(rows - half, 0, height), np.clip(rows + half, 0, height)
     c0, c1 = np.clip(cols - half, 0, width), np.clip(cols + half, 0, width)
     return (integral[r1, c1] - integral[r0, c1] - integral[r1, c0] + integral[r0, c0]).astype(np.float64)
-
-
-def _cable_width_px(mask: np.ndarray, xy: np.ndarray) -> float:
-    """Twice the median distance to the table at the trace's on-cable points (the cable's width)."""
-    distance = cv2.distanceTransform(mask.astype(np.uint8), cv2.DIST_L2, 5)
-    height, width = mask.shape
-    rows = np.clip(np.rint(xy[:, 1]).astype(int), 0, height - 1)
-    cols = np.clip(np.rint(xy[:, 0]).astype(int), 0, width - 1)
-    radii = distance[rows, cols]
-    radii = radii[radii > 0]
-    return 2.0 * float(np.median(radii)) if len(radii) else 0.0
 
 
 def _in_image(xy: np.ndarray, shape_hw: tuple[int, int]) -> np.ndarray:

@@ -1,7 +1,8 @@
 """Tracing again from the cable's other end when the first trace is plainly incomplete.
 
 A trace runs back on itself (RETRACE) where it enters a dense knot and jumps to a parallel strand;
-one that reaches the other end far shorter than the cable has jumped over part of it. Entered from
+one that reaches the other end far shorter than the cable, or leaving visible cable untraced
+(perception.state.coverage), has jumped over part of it. Entered from
 the cable's other end, the same knot is often traced through, and one more trace costs far less
 robot time than the partial dilation or the wasted verification the first trace would lead to.
 A trace that leaves the image is not retried: the other end's trace would leave it too.
@@ -12,6 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from perception.endpoints.mask import cable_mask
+from perception.state.coverage import trace_coverage
 from perception.tracing import TraceEnd, TraceResult, trace
 
 
@@ -26,20 +29,24 @@ class OtherEndRetry:
         if self.cable_length_px is not None and not self.cable_length_px > 0:
             raise ValueError(f"cable_length_px must be positive, got {self.cable_length_px}")
 
-    def complete(self, traced: TraceResult) -> bool:
-        """Reached an end, having covered about the whole cable."""
+    def complete(self, traced: TraceResult, mask: np.ndarray) -> bool:
+        """Reached an end, having covered about the whole cable (`mask`: the image's cable pixels)."""
         if traced.end is not TraceEnd.ENDPOINT:
             return False
-        return self.cable_length_px is None or traced.length_px >= self.min_length_fraction * self.cable_length_px
+        long_enough = self.cable_length_px is None or traced.length_px >= self.min_length_fraction * self.cable_length_px
+        return long_enough and trace_coverage(mask, traced.points).whole
 
-    def wanted(self, traced: TraceResult) -> bool:
-        return traced.end is TraceEnd.RETRACE or (traced.end is TraceEnd.ENDPOINT and not self.complete(traced))
+    def wanted(self, traced: TraceResult, mask: np.ndarray) -> bool:
+        return traced.end is TraceEnd.RETRACE or (traced.end is TraceEnd.ENDPOINT and not self.complete(traced, mask))
 
 
 def trace_with_retry(image: np.ndarray, start_xy, *, method: str, endpoints, retry: OtherEndRetry | None) -> TraceResult:
     """The trace from `start_xy`; where `retry` wants it, the first complete trace from another endpoint instead."""
     first = trace(image, start_xy, method=method, endpoints=endpoints)
-    if retry is None or not retry.wanted(first):
+    if retry is None:
+        return first
+    mask = cable_mask(image)
+    if not retry.wanted(first, mask):
         return first
     for other in endpoints or ():
         if np.allclose(other, start_xy):
@@ -48,6 +55,6 @@ def trace_with_retry(image: np.ndarray, start_xy, *, method: str, endpoints, ret
             candidate = trace(image, other, method=method, endpoints=endpoints)
         except ValueError:  # no cable under that endpoint after all: the first trace stands
             continue
-        if retry.complete(candidate):
+        if retry.complete(candidate, mask):
             return candidate
     return first

@@ -18,7 +18,8 @@ class End(enum.Enum):
     FINISHED = 4
 
 
-def state(end="ENDPOINT", knots=0, knotted=None):
+def state(end="ENDPOINT", knots=0, knotted=None, untraced_px=0.0):
+    """A cable state; `untraced_px` above 60 is a trace that skipped visible cable."""
     knotted = bool(knots) if knotted is None else knotted
     return SimpleNamespace(
         trace=SimpleNamespace(points=np.zeros((10, 2)), end=End[end]),
@@ -30,6 +31,7 @@ def state(end="ENDPOINT", knots=0, knotted=None):
             status="knotted" if knotted else "unknot",
         ),
         grasp=None,
+        coverage=SimpleNamespace(untraced_px=untraced_px, whole=untraced_px <= 60.0, skipped_xy=(5.0, 5.0) if untraced_px else None),
     )
 
 
@@ -91,6 +93,9 @@ class RecordingManipulation:
 
     def perturb_tangle(self, observation, state, near_px, cancel):
         return self._act("perturb_tangle", cancel)
+
+    def perturb_skipped(self, observation, state, cancel):
+        return self._act("perturb_skipped", cancel)
 
     def expose(self, observation, state, cancel):
         return self._act("expose", cancel)

@@ -75,6 +75,26 @@ def test_incomplete_trace_without_knot_is_not_called_untangled(make_services):
     assert board.get(keys.UNTANGLED) is False
 
 
+def test_trace_that_skipped_cable_perturbs_it_and_is_not_called_untangled(make_services):
+    skipped, whole = state(untraced_px=400.0), state()
+    perception = ScriptedPerception(endpoints=[[(1, 1)]], states=[skipped, whole, skipped, whole, whole])
+    services = make_services(perception)
+    status, board = run(services)
+    assert status == Status.SUCCESS
+    # the skipped look gets a perturbation; a second look that skipped cable fails verification
+    assert services.manipulation.calls == ["perturb_skipped", "separation", "separation"]
+    assert board.get(keys.CYCLE) == 3
+
+
+def test_the_paper_verifies_on_any_trace_that_reaches_an_end(make_services):
+    services = make_services(ScriptedPerception(endpoints=[[(1, 1)]], states=[state(untraced_px=400.0)]))
+    config = load_config(overrides={"perception": {"verify_whole_trace": False}})
+    tree = py_trees.trees.BehaviourTree(create_tree("untangle", config))
+    tree.setup(services=services)
+    assert tick_until_done(tree, period_s=0.001, max_ticks=2000) == Status.SUCCESS
+    assert services.manipulation.calls == ["separation"]
+
+
 def test_running_out_of_cycles_ends_the_session_with_its_own_reason(make_services):
     services = make_services(ScriptedPerception(endpoints=[[], [], []], states=[state()]))
     services.manipulation.refuse = {"perturb"}

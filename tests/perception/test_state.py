@@ -7,7 +7,9 @@ import pytest
 from config import load_config
 from hardware.sim.rendering import CableDrawing, render_cables
 from hardware.workspace import Workspace
-from perception.state import OtherEndRetry, estimate, estimate_from_trace
+from perception.endpoints import cable_mask
+from perception.state import Coverage, OtherEndRetry, estimate, estimate_from_trace
+from perception.state.coverage import trace_coverage
 from perception.state.grasp_points import CROSSING_CLEARANCE_PX, MIN_CAGE_PINCH_PX
 from perception.state.overunder import correct_pair, mirrored_probability, visit_stretch
 from perception.topology import analyze, gauss_code_from_polyline
@@ -293,13 +295,48 @@ def _trace_result(end: TraceEnd, length_px: float) -> TraceResult:
 
 def test_a_trace_is_retried_when_it_ran_back_or_skipped_part_of_the_cable():
     retry = OtherEndRetry(cable_length_px=1000.0)
-    assert retry.wanted(_trace_result(TraceEnd.RETRACE, 900.0))
-    assert retry.wanted(_trace_result(TraceEnd.ENDPOINT, 500.0))  # reached an end having jumped half the cable
-    assert not retry.wanted(_trace_result(TraceEnd.ENDPOINT, 990.0))
-    assert not retry.wanted(_trace_result(TraceEnd.EDGE, 300.0))  # leaves the image from either end
-    assert not OtherEndRetry(cable_length_px=None).wanted(_trace_result(TraceEnd.ENDPOINT, 10.0))
+    no_cable = np.zeros((20, 20), bool)
+    assert retry.wanted(_trace_result(TraceEnd.RETRACE, 900.0), no_cable)
+    assert retry.wanted(_trace_result(TraceEnd.ENDPOINT, 500.0), no_cable)  # reached an end having jumped half the cable
+    assert not retry.wanted(_trace_result(TraceEnd.ENDPOINT, 990.0), no_cable)
+    assert not retry.wanted(_trace_result(TraceEnd.EDGE, 300.0), no_cable)  # leaves the image from either end
+    assert not OtherEndRetry(cable_length_px=None).wanted(_trace_result(TraceEnd.ENDPOINT, 10.0), no_cable)
     with pytest.raises(ValueError, match="cable_length_px"):
         OtherEndRetry(cable_length_px=0.0)
+
+
+def test_a_trace_of_full_length_that_left_visible_cable_untraced_is_retried():
+    loop, view = _loop_with_crossings()
+    mask = cable_mask(view.image)
+    cable_length_px = float(np.linalg.norm(np.diff(loop, axis=0), axis=1).sum())
+    retry = OtherEndRetry(cable_length_px=cable_length_px)
+    whole = TraceResult(loop, TraceEnd.ENDPOINT, "analytic", len(loop), 0.0)
+    assert not retry.wanted(whole, mask)
+    skipped_a_loop = dataclasses.replace(whole, points=np.concatenate([loop[:150], loop[220:]]))
+    assert skipped_a_loop.length_px >= 0.8 * cable_length_px and retry.wanted(skipped_a_loop, mask)
+
+
+def test_coverage_measures_the_cable_a_trace_skipped_and_where():
+    loop, view = _loop_with_crossings()
+    mask = cable_mask(view.image)
+    assert trace_coverage(mask, loop) == Coverage(0.0, None)
+    skipped = loop[120:220]
+    coverage = trace_coverage(mask, np.concatenate([loop[:120], loop[220:]]))
+    skipped_length_px = float(np.linalg.norm(np.diff(skipped, axis=0), axis=1).sum())
+    assert not coverage.whole
+    assert 0.6 * skipped_length_px <= coverage.untraced_px <= 1.1 * skipped_length_px
+    assert np.min(np.linalg.norm(skipped - coverage.skipped_xy, axis=1)) <= 8.0  # on the skipped stretch
+
+
+def test_coverage_names_bad_points():
+    with pytest.raises(ValueError, match="points_xy"):
+        trace_coverage(np.zeros((20, 20), bool), np.zeros((0, 2)))
+
+
+def test_the_state_reports_how_much_cable_its_trace_skipped():
+    loop, view = _loop_with_crossings()
+    state = estimate(view.image, loop[0], method="analytic", classifier=ShadingStandIn())
+    assert state.coverage.whole and state.coverage.untraced_px <= 30.0
 
 
 @pytest.mark.parametrize("retry", [OtherEndRetry(), None])
