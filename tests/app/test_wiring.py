@@ -1,8 +1,13 @@
-"""The wiring hands the session's perception settings to perception unchanged."""
+"""The wiring hands the session's perception settings to perception unchanged, and refuses moves it cannot aim."""
+import threading
+from types import SimpleNamespace
+
+import numpy as np
 import pytest
 
 import perception.state
-from app.wiring import CablePerception
+from app.wiring import CableManipulation, CablePerception
+from behaviours.jobs import JobFailed
 from config import load_config
 from hardware.workspace import Workspace
 
@@ -22,3 +27,12 @@ def test_perception_settings_reach_the_estimate(monkeypatch, retry):
         assert seen["other_end_retry"] is None
     assert seen["method"] == "analytic" and seen["knot_rule"] == "heuristic"
     assert seen["endpoints"] == [(1.0, 2.0), (3.0, 4.0)]
+
+
+def test_perturbing_skipped_cable_when_nothing_was_skipped_is_refused_by_name():
+    config = load_config()
+    manipulation = CableManipulation(config, backend=None, rng=np.random.default_rng(0), requirements=None)
+    state = SimpleNamespace(coverage=SimpleNamespace(untraced_px=0.0, skipped_xy=None))
+    with pytest.raises(JobFailed) as refused:
+        manipulation.perturb_skipped(observation=None, state=state, cancel=threading.Event())
+    assert refused.value.code == "nothing_skipped"
