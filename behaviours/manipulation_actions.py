@@ -88,6 +88,7 @@ class PerturbTangle(Perturb):
     def work(self, inputs, cancel: threading.Event):
         return self.services.manipulation.perturb_tangle(*inputs, cancel)
 
+
 class PerturbSkippedCable(ManipulationAction):
     """The trace skipped visible cable: move that cable, so the next look traces it (or the knot in it)."""
 
