@@ -162,6 +162,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--tiers", nargs="+", default=["D1", "D2", "D3"])
     parser.add_argument("--episodes", type=int, default=15)
+    parser.add_argument("--seeds", type=int, nargs="+", help="run these seeds instead of the first --episodes (to rerun some, or split a run across machines)")
     parser.add_argument("--systems", nargs="+", default=list(SYSTEMS), choices=list(SYSTEMS))
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--max-minutes", type=float, default=15.0)
@@ -172,7 +173,8 @@ def main() -> None:
     args = parser.parse_args()
     episodes_file = Path(args.episodes_file)
     if not args.report:
-        wanted = {(s, t, FIRST_SEED + i) for t in args.tiers for i in range(args.episodes) for s in args.systems}
+        seeds = args.seeds or [FIRST_SEED + i for i in range(args.episodes)]
+        wanted = {(s, t, seed) for t in args.tiers for seed in seeds for s in args.systems}
         done = {(e.system, e.tier, e.seed) for e in _load(episodes_file) if e.max_minutes == args.max_minutes}
         # one system at a time, tiers interleaved, so a run cut short still covers every tier
         jobs = sorted(wanted - done, key=lambda job: (list(SYSTEMS).index(job[0]), job[2], job[1]))
