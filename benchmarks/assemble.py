@@ -25,7 +25,9 @@ INTRO = """# Benchmarks
 Every figure below was produced by the command written beside it, on this project's machine kind
 (2 CPU cores, no GPU, often shared with other jobs while these ran: wall times are upper bounds).
 Each section is the result file its script wrote under `benchmarks/results/`; this page is put
-together by `.venv/bin/python benchmarks/assemble.py`.
+together by `.venv/bin/python benchmarks/assemble.py`. The untangling sections were rerun, and
+reproduce, under the versions pinned in `constraints.txt`; the earlier sections were measured
+before the pins, with versions inside pyproject.toml's ranges.
 """
 
 
