@@ -10,6 +10,12 @@ ground truth is unknotted and the tree said so; a false termination = the tree s
 the cable is knotted. Each finished episode is appended to --episodes (JSON lines) at once, and a rerun skips
 the episodes already there, so an interrupted run loses nothing; the table in --results is
 built from that file. Session records go to --out.
+
+Carry-over: the cap only stops a session, it changes no decision before that, and sessions are
+deterministic under the pinned versions (constraints.txt). So an episode that ended on its own
+under a lower cap (any result but the time limit) is that session at every higher cap too; it
+is copied to the higher cap, marked with `carried_from_minutes`, instead of being run again.
+`--no-carry-over` runs everything.
 """
 from __future__ import annotations
 
@@ -18,7 +24,7 @@ import json
 import sys
 from collections import Counter
 from concurrent.futures import ProcessPoolExecutor, as_completed
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 from tqdm import tqdm
@@ -63,6 +69,7 @@ class Episode:
     robot_minutes: float
     wall_seconds: float
     failures: dict  # "kind/code" -> how often the session met it
+    carried_from_minutes: float | None = None  # copied from the run under this lower cap (see Carry-over)
 
     @property
     def success(self) -> bool:
@@ -101,6 +108,16 @@ def run_episode(system: str, tier: str, seed: int, out_dir: str, max_minutes: fl
         wall_seconds=summary.wall_seconds,
         failures=_failure_counts(Path(summary.folder) / "events.jsonl"),
     )
+
+
+def carried_over(episodes: list[Episode], jobs: set[tuple[str, str, int]], max_minutes: float) -> list[Episode]:
+    """The `jobs` (system, tier, seed) that an episode under a lower cap already answers for `max_minutes`."""
+    carried = {}
+    for e in sorted(episodes, key=lambda e: e.max_minutes):
+        key = (e.system, e.tier, e.seed)
+        if key in jobs and e.max_minutes < max_minutes and not e.result.startswith("time_limit/"):
+            carried[key] = replace(e, max_minutes=max_minutes, carried_from_minutes=e.carried_from_minutes or e.max_minutes)
+    return list(carried.values())
 
 
 def _failure_counts(events_path: Path) -> dict:
@@ -169,13 +186,21 @@ def main() -> None:
     parser.add_argument("--out", default="runs/benchmark-untangling")
     parser.add_argument("--results", default=str(RESULTS / "untangling.md"))
     parser.add_argument("--episodes-file", default=str(RESULTS / "untangling_episodes.jsonl"))
+    parser.add_argument("--no-carry-over", action="store_true", help="run every episode, even one a lower cap already ended on its own")
     parser.add_argument("--report", action="store_true", help="run nothing; tabulate every episode in --episodes-file at this cap")
     args = parser.parse_args()
     episodes_file = Path(args.episodes_file)
     if not args.report:
         seeds = args.seeds or [FIRST_SEED + i for i in range(args.episodes)]
         wanted = {(s, t, seed) for t in args.tiers for seed in seeds for s in args.systems}
-        done = {(e.system, e.tier, e.seed) for e in _load(episodes_file) if e.max_minutes == args.max_minutes}
+        known = _load(episodes_file)
+        done = {(e.system, e.tier, e.seed) for e in known if e.max_minutes == args.max_minutes}
+        if not args.no_carry_over:
+            carried = carried_over(known, wanted - done, args.max_minutes)
+            with episodes_file.open("a") as out:
+                out.writelines(json.dumps(asdict(e)) + "\n" for e in carried)
+            done |= {(e.system, e.tier, e.seed) for e in carried}
+            print(f"{len(carried)} episodes carried over from lower caps")
         # one system at a time, tiers interleaved, so a run cut short still covers every tier
         jobs = sorted(wanted - done, key=lambda job: (list(SYSTEMS).index(job[0]), job[2], job[1]))
         with ProcessPoolExecutor(max_workers=args.workers) as pool:
@@ -194,11 +219,19 @@ def main() -> None:
     text = (
         f"Episodes: `{_command(args, present)}` (appends to {episodes_file.name}; "
         f"`--report` rebuilds this table from it). Seeds {seeds[0] if seeds else '-'}-{seeds[-1] if seeds else '-'}; "
-        f"sessions capped at {args.max_minutes:g} session minutes (robot time + compute).\n\n"
+        f"sessions capped at {args.max_minutes:g} session minutes (robot time + compute).{_carried_note(episodes)}\n\n"
         f"Systems:\n{systems}\n\n{table(episodes, args.tiers)}\n\nOutcomes:\n{legend}\n\n{failure_table(episodes, args.tiers)}\n"
     )
     Path(args.results).write_text(text)
     print(text)
+
+
+def _carried_note(episodes: list[Episode]) -> str:
+    carried = Counter((e.system, e.tier, e.carried_from_minutes) for e in episodes if e.carried_from_minutes is not None)
+    if not carried:
+        return ""
+    parts = ", ".join(f"{system} {tier}: {n} (from {cap:g} min)" for (system, tier, cap), n in sorted(carried.items()))
+    return f" Episodes that ended on their own under a lower cap are carried over, not rerun (see the script's docstring): {parts}."
 
 
 def _command(args: argparse.Namespace, systems: list[str]) -> str:
