@@ -13,12 +13,20 @@ class SessionSetupError(RuntimeError):
     """The session cannot start (unknown scene, robot unreachable, missing driver); says why."""
 
 
+@dataclass(frozen=True)
+class KnotTruth:
+    """The simulator's verdict on the cables at a moment: what judges the tree's conclusion."""
+
+    closures: tuple[str | None, ...]  # each cable's knot type: "0_1", "3_1", summands "3_1#6_3"; None if unnamed
+    unknotted: bool  # no cable is knotted
+
+
 @dataclass
 class Backend:
     camera: Camera
     robot: BimanualRobot
     workspace: Workspace
-    ground_truth_unknotted: Callable[[], bool | None]  # None where no ground truth exists
+    ground_truth: Callable[[], KnotTruth | None]  # None where no ground truth exists (the real robot)
     close: Callable[[], None]
 
 
@@ -50,11 +58,11 @@ def backend_from_sim(sim) -> Backend:
     """A session backend over a simulated workcell (`hardware.sim.backend.SimBackend`), any world in it."""
     from hardware.sim.ground_truth import ground_truth
 
-    def unknotted() -> bool:
+    def knot_truth() -> KnotTruth:
         truth = ground_truth(sim.world, sim.workspace)
-        return not any(cable.knotted for cable in truth.cables)
+        return KnotTruth(tuple(cable.knot_name for cable in truth.cables), not any(cable.knotted for cable in truth.cables))
 
-    return Backend(sim.camera, sim.robot, sim.workspace, unknotted, sim.robot.close)
+    return Backend(sim.camera, sim.robot, sim.workspace, knot_truth, sim.robot.close)
 
 
 def _yumi_backend(config: AppConfig) -> Backend:

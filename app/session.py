@@ -22,6 +22,7 @@ from config import AppConfig
 class SessionSummary:
     untangled: bool  # what the tree concluded
     ground_truth_unknotted: bool | None  # from the simulator's 3D state; None on the real robot
+    ground_truth_closures: list | None  # each cable's knot type at the end ("0_1", "6_3", "3_1#6_3"; None if unnamed)
     result: str  # "success" or the typed failure reason "kind/code"
     failure_message: str | None
     actions: list
@@ -126,9 +127,11 @@ def _summarise(config, backend: Backend, services, record, status, started) -> S
         result, message = f"{failure.kind.value}/{failure.code}", failure.message
     else:
         result, message = "failure/unknown", "the tree ended without a recorded reason"
+    truth = backend.ground_truth()
     return SessionSummary(
         untangled=untangled,
-        ground_truth_unknotted=backend.ground_truth_unknotted(),
+        ground_truth_unknotted=None if truth is None else truth.unknotted,
+        ground_truth_closures=None if truth is None else list(truth.closures),
         result=result,
         failure_message=message,
         actions=list(board.get(keys.ACTIONS)),

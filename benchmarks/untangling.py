@@ -65,11 +65,12 @@ class Episode:
     outcome: str  # a key of OUTCOMES
     result: str  # the session's own result: "success" or the last typed failure reason
     actions: int
-    knots: int
+    knots: int  # prime knots tied in the scene (a D3 cable has two in series)
     robot_minutes: float
     wall_seconds: float
     failures: dict  # "kind/code" -> how often the session met it
     carried_from_minutes: float | None = None  # copied from the run under this lower cap (see Carry-over)
+    knots_left: int | None = None  # prime knots in the ground truth at the end (None: unnamed, or not recorded)
 
     @property
     def success(self) -> bool:
@@ -89,8 +90,9 @@ def run_episode(system: str, tier: str, seed: int, out_dir: str, max_minutes: fl
         "session": {"scene": tier, "seed": seed, "out_dir": out_dir, "snapshots": "none", "max_minutes": max_minutes},
     }
     config = load_config(overrides=overrides)
-    knots = sum(name != "0_1" for name in generate_valid_scene(tier, seed, config).expected)
+    knots = sum(summand_count(name) for name in generate_valid_scene(tier, seed, config).expected)
     summary = run_session(config, printer=lambda *_: None)
+    closures = summary.ground_truth_closures or [None]
     if summary.untangled:
         outcome = "success" if summary.ground_truth_unknotted else "false_termination"
     else:
@@ -107,7 +109,13 @@ def run_episode(system: str, tier: str, seed: int, out_dir: str, max_minutes: fl
         robot_minutes=summary.robot_seconds / 60.0,
         wall_seconds=summary.wall_seconds,
         failures=_failure_counts(Path(summary.folder) / "events.jsonl"),
+        knots_left=None if None in closures else sum(summand_count(name) for name in closures),
     )
+
+
+def summand_count(closure: str) -> int:
+    """Prime knots in a knot type named as the topology module names them ("0_1", "6_3", "3_1#6_3")."""
+    return 0 if closure == "0_1" else len(closure.split("#"))
 
 
 def carried_over(episodes: list[Episode], jobs: set[tuple[str, str, int]], max_minutes: float) -> list[Episode]:
@@ -131,8 +139,8 @@ def _failure_counts(events_path: Path) -> dict:
 
 def table(episodes: list[Episode], tiers: list[str]) -> str:
     lines = [
-        "| tier | system | success | false terminations | untied, not verified | still knotted | actions / episode | robot min / knot (successes) | wall s / episode |",
-        "| --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+        "| tier | system | success | false terminations | untied, not verified | still knotted | a knot untied | actions / episode | robot min / knot (successes) | wall s / episode |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     for tier in tiers:
         for system in SYSTEMS:
@@ -144,10 +152,32 @@ def table(episodes: list[Episode], tiers: list[str]) -> str:
             count = Counter(e.outcome for e in runs)
             lines.append(
                 f"| {tier} | {system} | {len(wins)}/{len(runs)} | {count['false_termination']} | {count['unverified']} | "
-                f"{count['not_untied']} | {sum(e.actions for e in runs) / len(runs):.1f} | {per_knot} | "
+                f"{count['not_untied']} | {_some_knot_untied(runs)} | {sum(e.actions for e in runs) / len(runs):.1f} | {per_knot} | "
                 f"{sum(e.wall_seconds for e in runs) / len(runs):.0f} |"
             )
     return "\n".join(lines)
+
+
+def _some_knot_untied(runs: list[Episode]) -> str:
+    """Episodes that ended with fewer knots than they began with (the paper's "first knot" on D3).
+
+    An unknotted end answers it, and so does a knotted end of a one-knot scene; a knotted end of a
+    two-knot scene needs the knot type the session recorded (`knots_left`). "of N known" says how
+    many episodes could be judged when some could not.
+    """
+    verdicts = [_knot_untied(e) for e in runs]
+    known = [v for v in verdicts if v is not None]
+    if not known:
+        return "-"
+    return f"{sum(known)}/{len(runs)}" if len(known) == len(runs) else f"{sum(known)} of {len(known)} known"
+
+
+def _knot_untied(e: Episode) -> bool | None:
+    if e.outcome in ("success", "unverified"):
+        return True
+    if e.knots_left is not None:
+        return e.knots_left < e.knots
+    return False if e.knots <= 1 else None
 
 
 def failure_table(episodes: list[Episode], tiers: list[str]) -> str:
