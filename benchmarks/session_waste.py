@@ -1,0 +1,137 @@
+"""Where untangling sessions spent their moves, read back from their records: the next levers.
+
+    .venv/bin/python benchmarks/session_waste.py runs/benchmark-untangling --results FILE
+
+Reads session folders (as `app.session` writes them; the untangling benchmark's `--out`) and
+counts, per tier and system (the untangling benchmark's names, read from each session's
+config), split by whether the session succeeded:
+- repeats on an unchanged look: an executed dilation (full or partial) planned from a look that
+  the tree could not tell from the look of the previous executed move, when that move was a
+  dilation of the same kind. The look is compared by what the tree decides on: how the trace
+  ended, its crossing count and the knot verdict (status and genus). Such a move repeats one
+  that changed nothing the tree can see.
+- looks with no usable endpoint, and what the image offered instead: an end that runs into
+  another strand (`detect_endpoints(include_touching=True)`, off in sessions), and cable that
+  leaves the image.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections import Counter
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import cv2
+from tqdm import tqdm
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+DILATIONS = ("cage_pinch_dilation", "partial_dilation")
+BORDER_PX = 3  # cable this close to the image's edge leaves the view
+
+
+@dataclass
+class Waste:
+    sessions: int = 0
+    executed: Counter = field(default_factory=Counter)  # primitive -> executed moves
+    repeats: Counter = field(default_factory=Counter)  # primitive -> executed on an unchanged look
+    no_endpoint_looks: int = 0
+    touching_end: int = 0
+    cable_at_border: int = 0
+
+    def add(self, other: "Waste") -> None:
+        self.sessions += other.sessions
+        self.executed.update(other.executed)
+        self.repeats.update(other.repeats)
+        self.no_endpoint_looks += other.no_endpoint_looks
+        self.touching_end += other.touching_end
+        self.cable_at_border += other.cable_at_border
+
+
+def session_waste(folder: Path) -> Waste:
+    """The counts of one session folder."""
+    from perception.endpoints import cable_mask, detect_endpoints
+
+    waste = Waste(sessions=1)
+    look, previous = None, None  # previous: (look, primitive) of the last executed move
+    capture = 0
+    for line in (folder / "events.jsonl").read_text().splitlines():
+        event = json.loads(line)
+        kind = event["type"]
+        if kind == "cycle":
+            look = None
+        elif kind == "observation":
+            capture = event["capture"]
+        elif kind == "endpoints" and not event["endpoints_px"]:
+            waste.no_endpoint_looks += 1
+            image = cv2.imread(str(folder / "observations" / f"{capture:03d}.png"), cv2.IMREAD_GRAYSCALE)
+            waste.touching_end += bool(detect_endpoints(image, include_touching=True))
+            mask = cable_mask(image)
+            b = BORDER_PX
+            waste.cable_at_border += bool(mask[:b].any() or mask[-b:].any() or mask[:, :b].any() or mask[:, -b:].any())
+        elif kind == "state":
+            topology = event["topology"]
+            look = (event["trace_end"], event["crossings"], topology["status"], topology.get("genus"))
+        elif kind == "action" and event["ok"]:
+            primitive = event["primitive"]
+            waste.executed[primitive] += 1
+            if primitive in DILATIONS and look is not None and previous == (look, primitive):
+                waste.repeats[primitive] += 1
+            previous = (look, primitive)
+    return waste
+
+
+def system_of(config: dict) -> str:
+    """The untangling benchmark's name for the perception settings a session ran with."""
+    from benchmarks.untangling import SYSTEMS
+
+    for name, (overrides, _) in SYSTEMS.items():
+        if all(config["perception"].get(k) == v for k, v in overrides["perception"].items()):
+            return name
+    return "other"
+
+
+def report(folders: list[Path]) -> str:
+    groups: dict[tuple[str, str, bool], Waste] = {}
+    for folder in tqdm(folders, desc="sessions"):
+        summary = json.loads((folder / "summary.json").read_text())
+        system = system_of(json.loads((folder / "config.json").read_text()))
+        key = (summary["scene"], system, bool(summary["untangled"] and summary["ground_truth_unknotted"]))
+        groups.setdefault(key, Waste()).add(session_waste(folder))
+    lines = [
+        "| tier | system | sessions | dilations executed | of them on an unchanged look | looks with no usable endpoint | with an end touching a strand | with cable leaving the image |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    for (tier, system, succeeded), w in sorted(groups.items()):
+        executed = sum(w.executed[p] for p in DILATIONS)
+        repeats = sum(w.repeats[p] for p in DILATIONS)
+        parts = ", ".join(f"{p.replace('_', ' ')} {w.repeats[p]}/{w.executed[p]}" for p in DILATIONS)
+        lines.append(
+            f"| {tier} | {system} | {w.sessions} {'succeeded' if succeeded else 'did not succeed'} | {executed} | {repeats} ({parts}) | "
+            f"{w.no_endpoint_looks} | {w.touching_end} | {w.cable_at_border} |"
+        )
+    return "\n".join(lines)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("records", nargs="+", type=Path, help="session folders, or folders that hold them")
+    parser.add_argument("--results", type=Path, help="also write the table here")
+    args = parser.parse_args()
+    folders = []
+    for path in args.records:
+        if not path.is_dir():
+            parser.error(f"{path} is not a folder")
+        folders += [path] if (path / "summary.json").is_file() else sorted(p.parent for p in path.glob("*/summary.json"))
+    if not folders:
+        parser.error("no finished session records (folders with summary.json) under the paths given")
+    text = f"{len(folders)} sessions from {', '.join(str(p) for p in args.records)}\n\n{report(folders)}\n"
+    if args.results:
+        args.results.write_text(text)
+    print(text)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,43 @@
+"""The waste report finds a move repeated on a look that showed no change, and nothing else."""
+import json
+
+import cv2
+import numpy as np
+
+from benchmarks.session_waste import session_waste
+
+
+def _record(folder, looks_and_moves, *, blank_look=False):
+    (folder / "observations").mkdir(parents=True)
+    events = []
+    for cycle, (look, move) in enumerate(looks_and_moves, start=1):
+        events += [{"type": "cycle", "cycle": cycle}, {"type": "observation", "capture": cycle}]
+        image = np.zeros((100, 100), np.uint8)
+        if not blank_look:
+            cv2.line(image, (20, 50), (80, 50), 230, 8)
+        cv2.imwrite(str(folder / "observations" / f"{cycle:03d}.png"), image)
+        if look is None:
+            events.append({"type": "endpoints", "endpoints_px": []})
+            continue
+        events.append({"type": "endpoints", "endpoints_px": [[20.0, 50.0]]})
+        end, crossings = look
+        events.append({"type": "state", "trace_end": end, "crossings": crossings, "topology": {"status": "knotted", "genus": 1}})
+        events.append({"type": "action", "primitive": move, "ok": True})
+    (folder / "events.jsonl").write_text("".join(json.dumps(e) + "\n" for e in events))
+    return folder
+
+
+def test_a_dilation_from_the_same_look_as_the_last_one_is_a_repeat(tmp_path):
+    moves = [(("RETRACE", 8), "partial_dilation"), (("RETRACE", 8), "partial_dilation"), (("RETRACE", 6), "partial_dilation")]
+    waste = session_waste(_record(tmp_path / "s", moves))
+    assert waste.executed["partial_dilation"] == 3 and waste.repeats["partial_dilation"] == 1
+
+
+def test_the_same_look_after_another_kind_of_move_is_not_a_repeat(tmp_path):
+    moves = [(("ENDPOINT", 8), "cage_pinch_dilation"), (("ENDPOINT", 8), "partial_dilation"), (("ENDPOINT", 8), "cage_pinch_dilation")]
+    assert sum(session_waste(_record(tmp_path / "s", moves)).repeats.values()) == 0
+
+
+def test_a_look_with_no_endpoint_is_counted_with_what_its_image_holds(tmp_path):
+    waste = session_waste(_record(tmp_path / "s", [(None, None)], blank_look=True))
+    assert (waste.no_endpoint_looks, waste.touching_end, waste.cable_at_border) == (1, 0, 0)
