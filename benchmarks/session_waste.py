@@ -93,11 +93,15 @@ def system_of(config: dict) -> str:
     return "other"
 
 
+def _system(folder: Path) -> str:
+    return system_of(json.loads((folder / "config.json").read_text()))
+
+
 def report(folders: list[Path]) -> str:
     groups: dict[tuple[str, str, bool], Waste] = {}
     for folder in tqdm(folders, desc="sessions"):
         summary = json.loads((folder / "summary.json").read_text())
-        system = system_of(json.loads((folder / "config.json").read_text()))
+        system = _system(folder)
         key = (summary["scene"], system, bool(summary["untangled"] and summary["ground_truth_unknotted"]))
         groups.setdefault(key, Waste()).add(session_waste(folder))
     lines = [
@@ -118,6 +122,7 @@ def report(folders: list[Path]) -> str:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("records", nargs="+", type=Path, help="session folders, or folders that hold them")
+    parser.add_argument("--systems", nargs="+", help="only sessions of these systems")
     parser.add_argument("--results", type=Path, help="also write the table here")
     args = parser.parse_args()
     folders = []
@@ -125,9 +130,14 @@ def main() -> None:
         if not path.is_dir():
             parser.error(f"{path} is not a folder")
         folders += [path] if (path / "summary.json").is_file() else sorted(p.parent for p in path.glob("*/summary.json"))
+    folders = [f for f in folders if not args.systems or _system(f) in args.systems]
     if not folders:
         parser.error("no finished session records (folders with summary.json) under the paths given")
-    text = f"{len(folders)} sessions from {', '.join(str(p) for p in args.records)}\n\n{report(folders)}\n"
+    systems = f" --systems {' '.join(args.systems)}" if args.systems else ""
+    text = (
+        f"Reproduce: `.venv/bin/python benchmarks/session_waste.py RECORDS{systems}`, RECORDS being the untangling "
+        f"benchmark's `--out` folder(s); {len(folders)} sessions read.\n\n{report(folders)}\n"
+    )
     if args.results:
         args.results.write_text(text)
     print(text)
