@@ -9,7 +9,8 @@ config), split by whether the session succeeded:
   the tree could not tell from the look of the previous executed move, when that move was a
   dilation of the same kind. The look is compared by what the tree decides on: how the trace
   ended, its crossing count and the knot verdict (status and genus). Such a move repeats one
-  that changed nothing the tree can see.
+  that changed nothing the tree can see. Beside it, how often the next look did differ, after
+  a first dilation and after a repeat: whether repeating a move that changed nothing pays.
 - looks with no usable endpoint, and what the image offered instead: an end that runs into
   another strand (`detect_endpoints(include_touching=True)`, off in sessions), and cable that
   leaves the image.
@@ -37,6 +38,8 @@ class Waste:
     sessions: int = 0
     executed: Counter = field(default_factory=Counter)  # primitive -> executed moves
     repeats: Counter = field(default_factory=Counter)  # primitive -> executed on an unchanged look
+    changed: Counter = field(default_factory=Counter)  # (primitive, repeat?) -> the next look differed
+    judged: Counter = field(default_factory=Counter)  # (primitive, repeat?) -> a next look came
     no_endpoint_looks: int = 0
     touching_end: int = 0
     cable_at_border: int = 0
@@ -45,6 +48,8 @@ class Waste:
         self.sessions += other.sessions
         self.executed.update(other.executed)
         self.repeats.update(other.repeats)
+        self.changed.update(other.changed)
+        self.judged.update(other.judged)
         self.no_endpoint_looks += other.no_endpoint_looks
         self.touching_end += other.touching_end
         self.cable_at_border += other.cable_at_border
@@ -56,6 +61,7 @@ def session_waste(folder: Path) -> Waste:
 
     waste = Waste(sessions=1)
     look, previous = None, None  # previous: (look, primitive) of the last executed move
+    pending = None  # (look, primitive, repeat?) of a dilation whose next look has not come yet
     capture = 0
     for line in (folder / "events.jsonl").read_text().splitlines():
         event = json.loads(line)
@@ -74,11 +80,17 @@ def session_waste(folder: Path) -> Waste:
         elif kind == "state":
             topology = event["topology"]
             look = (event["trace_end"], event["crossings"], topology["status"], topology.get("genus"))
+            if pending is not None:
+                waste.judged[pending[1:]] += 1
+                waste.changed[pending[1:]] += look != pending[0]
+                pending = None
         elif kind == "action" and event["ok"]:
             primitive = event["primitive"]
             waste.executed[primitive] += 1
-            if primitive in DILATIONS and look is not None and previous == (look, primitive):
-                waste.repeats[primitive] += 1
+            if primitive in DILATIONS and look is not None:
+                repeat = previous == (look, primitive)
+                waste.repeats[primitive] += repeat
+                pending = (look, primitive, repeat)
             previous = (look, primitive)
     return waste
 
@@ -105,8 +117,8 @@ def report(folders: list[Path]) -> str:
         key = (summary["scene"], system, bool(summary["untangled"] and summary["ground_truth_unknotted"]))
         groups.setdefault(key, Waste()).add(session_waste(folder))
     lines = [
-        "| tier | system | sessions | dilations executed | of them on an unchanged look | looks with no usable endpoint | with an end touching a strand | with cable leaving the image |",
-        "| --- | --- | --- | --- | --- | --- | --- | --- |",
+        "| tier | system | sessions | dilations executed | of them on an unchanged look | next look differed: first / repeat | looks with no usable endpoint | with an end touching a strand | with cable leaving the image |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     for (tier, system, succeeded), w in sorted(groups.items()):
         executed = sum(w.executed[p] for p in DILATIONS)
@@ -114,9 +126,16 @@ def report(folders: list[Path]) -> str:
         parts = ", ".join(f"{p.replace('_', ' ')} {w.repeats[p]}/{w.executed[p]}" for p in DILATIONS)
         lines.append(
             f"| {tier} | {system} | {w.sessions} {'succeeded' if succeeded else 'did not succeed'} | {executed} | {repeats} ({parts}) | "
+            f"{_share(w, False)} / {_share(w, True)} | "
             f"{w.no_endpoint_looks} | {w.touching_end} | {w.cable_at_border} |"
         )
     return "\n".join(lines)
+
+
+def _share(w: Waste, repeat: bool) -> str:
+    judged = sum(w.judged[(p, repeat)] for p in DILATIONS)
+    changed = sum(w.changed[(p, repeat)] for p in DILATIONS)
+    return f"{changed} of {judged}" if judged else "-"
 
 
 def main() -> None:

@@ -41,3 +41,11 @@ def test_the_same_look_after_another_kind_of_move_is_not_a_repeat(tmp_path):
 def test_a_look_with_no_endpoint_is_counted_with_what_its_image_holds(tmp_path):
     waste = session_waste(_record(tmp_path / "s", [(None, None)], blank_look=True))
     assert (waste.no_endpoint_looks, waste.touching_end, waste.cable_at_border) == (1, 0, 0)
+
+
+def test_whether_the_next_look_differed_is_counted_for_first_moves_and_repeats(tmp_path):
+    moves = [(("RETRACE", 8), "partial_dilation"), (("RETRACE", 8), "partial_dilation"), (("RETRACE", 6), "partial_dilation")]
+    waste = session_waste(_record(tmp_path / "s", moves))
+    first, repeat = ("partial_dilation", False), ("partial_dilation", True)
+    assert (waste.changed[first], waste.judged[first]) == (0, 1)  # the last move's next look never came
+    assert (waste.changed[repeat], waste.judged[repeat]) == (1, 1)
