@@ -109,11 +109,11 @@ def _system(folder: Path) -> str:
     return system_of(json.loads((folder / "config.json").read_text()))
 
 
-def report(folders: list[Path]) -> str:
+def report(sessions: list[tuple[Path, str]]) -> str:
+    """The table over `sessions`: (folder, system name) pairs."""
     groups: dict[tuple[str, str, bool], Waste] = {}
-    for folder in tqdm(folders, desc="sessions"):
+    for folder, system in tqdm(sessions, desc="sessions"):
         summary = json.loads((folder / "summary.json").read_text())
-        system = _system(folder)
         key = (summary["scene"], system, bool(summary["untangled"] and summary["ground_truth_unknotted"]))
         groups.setdefault(key, Waste()).add(session_waste(folder))
     lines = [
@@ -149,13 +149,14 @@ def main() -> None:
         if not path.is_dir():
             parser.error(f"{path} is not a folder")
         folders += [path] if (path / "summary.json").is_file() else sorted(p.parent for p in path.glob("*/summary.json"))
-    folders = [f for f in folders if not args.systems or _system(f) in args.systems]
-    if not folders:
+    sessions = [(f, _system(f)) for f in folders]
+    sessions = [(f, system) for f, system in sessions if not args.systems or system in args.systems]
+    if not sessions:
         parser.error("no finished session records (folders with summary.json) under the paths given")
     systems = f" --systems {' '.join(args.systems)}" if args.systems else ""
     text = (
         f"Reproduce: `.venv/bin/python benchmarks/session_waste.py RECORDS{systems}`, RECORDS being the untangling "
-        f"benchmark's `--out` folder(s); {len(folders)} sessions read.\n\n{report(folders)}\n"
+        f"benchmark's `--out` folder(s); {len(sessions)} sessions read.\n\n{report(sessions)}\n"
     )
     if args.results:
         args.results.write_text(text)

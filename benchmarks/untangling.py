@@ -92,7 +92,7 @@ def run_episode(system: str, tier: str, seed: int, out_dir: str, max_minutes: fl
     config = load_config(overrides=overrides)
     knots = sum(summand_count(name) for name in generate_valid_scene(tier, seed, config).expected)
     summary = run_session(config, printer=lambda *_: None)
-    closures = summary.ground_truth_closures or [None]
+    closures = summary.ground_truth_closures
     if summary.untangled:
         outcome = "success" if summary.ground_truth_unknotted else "false_termination"
     else:
@@ -109,7 +109,7 @@ def run_episode(system: str, tier: str, seed: int, out_dir: str, max_minutes: fl
         robot_minutes=summary.robot_seconds / 60.0,
         wall_seconds=summary.wall_seconds,
         failures=_failure_counts(Path(summary.folder) / "events.jsonl"),
-        knots_left=None if None in closures else sum(summand_count(name) for name in closures),
+        knots_left=None if closures is None or None in closures else sum(summand_count(name) for name in closures),
     )
 
 
