@@ -127,8 +127,9 @@ class CableManipulation:
         plan = plan_exposure(observation, self.backend.workspace, exit_px=points[-1], robot_config=self.config.robot, trace_px=points)
         return self._run(plan, cancel)
 
-    def dilate(self, observation: Observation, state, partial: bool, cancel: threading.Event):
-        from manipulation import plan_cage_pinch_dilation
+    def dilate(self, observation: Observation, state, partial: bool, repeats: int, cancel: threading.Event):
+        """With `session.escalate_repeated_dilations`, a repeat wiggles, and a partial one pulls farther."""
+        from manipulation import escalated_partial_pull_m, plan_cage_pinch_dilation
         from perception.endpoints import cable_mask
         from perception.state.grasp_points import retrace_grasp_points
 
@@ -143,6 +144,7 @@ class CableManipulation:
             if points is None:
                 raise JobFailed(FailureKind.PRECONDITION, "no_grasp_points", "no graspable cage-pinch points before the retrace")
             pinch_px, cage_px = points
+        escalate = self.config.session.escalate_repeated_dilations and repeats > 0
         plan = plan_cage_pinch_dilation(
             observation,
             self.backend.workspace,
@@ -151,6 +153,8 @@ class CableManipulation:
             trace_px=state.trace.points,
             robot_config=self.config.robot,
             partial=partial,
+            partial_pull_m=escalated_partial_pull_m(repeats if escalate else 0),
+            wiggle=escalate,
         )
         return self._run(plan, cancel)
 

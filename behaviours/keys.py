@@ -7,8 +7,9 @@ UNTANGLED = "/untangled"  # bool: the verify branch saw no knot on a complete tr
 CYCLE = "/cycle"  # int: untangling cycles started
 ACTIONS = "/actions"  # list of dicts: every manipulation attempted, with its outcome
 STALLED = "/stalled_moves"  # int: moves in a row that left the cable as it was (refused, or the grasp missed)
+LAST_MOVE = "/last_move"  # behaviours.manipulation_actions.LastMove of the last executed move, or None
 
-ALL = (OBSERVATION, ENDPOINTS, STATE, FAILURE, UNTANGLED, CYCLE, ACTIONS, STALLED)
+ALL = (OBSERVATION, ENDPOINTS, STATE, FAILURE, UNTANGLED, CYCLE, ACTIONS, STALLED, LAST_MOVE)
 
 
 def reset_blackboard() -> None:
@@ -20,3 +21,4 @@ def reset_blackboard() -> None:
     py_trees.blackboard.Blackboard.set(UNTANGLED, False)
     py_trees.blackboard.Blackboard.set(ACTIONS, [])
     py_trees.blackboard.Blackboard.set(STALLED, 0)
+    py_trees.blackboard.Blackboard.set(LAST_MOVE, None)

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import threading
+from dataclasses import dataclass
 
 from py_trees.common import Status
 
@@ -14,16 +15,30 @@ REFUSALS = (FailureKind.PLANNING, FailureKind.PRECONDITION)  # the robot never m
 MISSES = ("grasp_missed",)  # the robot moved but never held the cable
 
 
+@dataclass(frozen=True)
+class LastMove:
+    """An executed move and the look it was planned from, so the next move can tell it repeats it."""
+
+    primitive: str
+    look: tuple
+    repeats: int  # moves of this primitive executed just before it from the same look
+
+
+def look_of(state) -> tuple:
+    """What the tree decides on: how the trace ended, its crossing count and the knot verdict."""
+    return (state.trace.end.name, len(state.crossings), state.topology.status, state.topology.genus)
+
+
 class ManipulationAction(JobBehaviour):
     """Runs `primitive(observation, state, cancel)`; the outcome is logged to /actions and the record.
 
     Moves that leave the cable as it was (refused: no valid plan, no grasp points; or run with a
     missed grasp) are counted in /stalled_moves, since the next look would lead to the same move;
-    any other outcome resets the count.
+    any other outcome resets the count. An executed move sets /last_move (`executed_move()`).
     """
 
     reads = (keys.OBSERVATION, keys.STATE)
-    writes = (keys.ACTIONS, keys.STALLED)
+    writes = (keys.ACTIONS, keys.STALLED, keys.LAST_MOVE)
     primitive = ""
 
     def fail(self, kind: FailureKind, code: str, message: str) -> Status:
@@ -50,10 +65,15 @@ class ManipulationAction(JobBehaviour):
         self.blackboard.set(keys.STALLED, self.blackboard.get(keys.STALLED) + 1 if missed else 0)
         self.services.record.event("action", **entry)
         if outcome.ok:
+            self.blackboard.set(keys.LAST_MOVE, self.executed_move())
             self.feedback_message = f"{self.primitive} done in {outcome.robot_seconds:.1f} robot s"
             return Status.SUCCESS
         kind = FailureKind.CANCELLED if outcome.reason == "cancelled" else FailureKind.EXECUTION
         return self.fail(kind, outcome.reason or "failed", outcome.message)
+
+    def executed_move(self) -> LastMove | None:
+        """What /last_move becomes once this move has run; None where no dilation could repeat it."""
+        return None
 
 
 class Perturb(ManipulationAction):
@@ -106,15 +126,33 @@ class Expose(ManipulationAction):
 
 
 class Dilate(ManipulationAction):
-    """Cage-pinch dilation of the first knot; `partial` separates only a little (a retrace in a knot)."""
+    """Cage-pinch dilation of the first knot; `partial` separates only a little (a retrace in a knot).
+
+    The service is told how many times in a row this dilation already ran from a look the tree
+    cannot tell from this one (`repeats`): the same move again would likely change nothing again.
+    """
+
+    reads = (keys.OBSERVATION, keys.STATE, keys.LAST_MOVE)
 
     def __init__(self, name: str, partial: bool):
         super().__init__(name)
         self.partial = partial
         self.primitive = "partial_dilation" if partial else "cage_pinch_dilation"
+        self._move: LastMove | None = None
+
+    def inputs(self):
+        observation, state = super().inputs()
+        look, last = look_of(state), self.blackboard.get(keys.LAST_MOVE)
+        repeats = last.repeats + 1 if last is not None and (last.primitive, last.look) == (self.primitive, look) else 0
+        self._move = LastMove(self.primitive, look, repeats)
+        return observation, state, repeats
 
     def work(self, inputs, cancel: threading.Event):
-        return self.services.manipulation.dilate(*inputs, self.partial, cancel)
+        observation, state, repeats = inputs
+        return self.services.manipulation.dilate(observation, state, self.partial, repeats, cancel)
+
+    def executed_move(self) -> LastMove | None:
+        return self._move
 
 
 class SeparateEndpoints(ManipulationAction):

@@ -43,7 +43,8 @@ class ManipulationService(Protocol):
 
     def expose(self, observation: Observation, state: Any, cancel: threading.Event) -> ActionOutcome: ...
 
-    def dilate(self, observation: Observation, state: Any, partial: bool, cancel: threading.Event) -> ActionOutcome: ...
+    def dilate(self, observation: Observation, state: Any, partial: bool, repeats: int, cancel: threading.Event) -> ActionOutcome:
+        """Dilate `state`'s first knot; `repeats`: times this dilation just ran from a look like this one."""
 
     def separate_endpoints(self, observation: Observation, state: Any, cancel: threading.Event) -> ActionOutcome: ...
 

@@ -96,11 +96,15 @@ def session_waste(folder: Path) -> Waste:
 
 
 def system_of(config: dict) -> str:
-    """The untangling benchmark's name for the perception settings a session ran with."""
+    """The untangling benchmark's name for the settings a session ran with.
+
+    A setting a session's config lacks was added after the session ran, with a default that keeps
+    the behaviour of before: it counts as false.
+    """
     from benchmarks.untangling import SYSTEMS
 
     for name, (overrides, _) in SYSTEMS.items():
-        if all(config["perception"].get(k) == v for k, v in overrides["perception"].items()):
+        if all(config[section].get(k, False) == v for section, values in overrides.items() for k, v in values.items()):
             return name
     return "other"
 

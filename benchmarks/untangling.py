@@ -35,8 +35,18 @@ RESULTS = Path(__file__).resolve().parent / "results"
 FIRST_SEED = 2000
 SYSTEMS = {  # name: (config overrides, what the report says it is)
     "ours": (
-        {"perception": {"tracer": "learned", "knot_rule": "invariants", "retry_from_other_end": True, "verify_whole_trace": True}},
+        {
+            "perception": {"tracer": "learned", "knot_rule": "invariants", "retry_from_other_end": True, "verify_whole_trace": True},
+            "session": {"escalate_repeated_dilations": False},
+        },
         "learned tracer, knot decisions from invariants, a retraced or incomplete trace traced again from the other end, untangled only on a whole trace",
+    ),
+    "ours_escalating": (
+        {
+            "perception": {"tracer": "learned", "knot_rule": "invariants", "retry_from_other_end": True, "verify_whole_trace": True},
+            "session": {"escalate_repeated_dilations": True},
+        },
+        "ours, and a dilation planned from the same look as the one before wiggles (a partial one also pulls twice as far per repeat)",
     ),
     "ours_one_end": (
         {"perception": {"tracer": "learned", "knot_rule": "invariants", "retry_from_other_end": False, "verify_whole_trace": True}},
@@ -85,9 +95,13 @@ def run_episode(system: str, tier: str, seed: int, out_dir: str, max_minutes: fl
     from config import load_config
     from hardware.sim.scenes import generate_valid_scene
 
+    system_overrides = SYSTEMS[system][0]
     overrides = {
-        **SYSTEMS[system][0],
-        "session": {"scene": tier, "seed": seed, "out_dir": out_dir, "snapshots": "none", "max_minutes": max_minutes},
+        **system_overrides,
+        "session": {
+            **system_overrides.get("session", {}),
+            "scene": tier, "seed": seed, "out_dir": out_dir, "snapshots": "none", "max_minutes": max_minutes,
+        },
     }
     config = load_config(overrides=overrides)
     knots = sum(summand_count(name) for name in generate_valid_scene(tier, seed, config).expected)

@@ -93,6 +93,7 @@ class SessionConfig:
     max_minutes: float = bounded(0.01, 600.0)
     max_cycles: int = bounded(1, 1000)
     stalled_moves_before_perturbing: int = bounded(1, 100)
+    escalate_repeated_dilations: bool
     snapshots: str = choice("every", "changes", "none")
     out_dir: str
 

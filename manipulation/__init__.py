@@ -3,6 +3,7 @@ from manipulation.execution import ExecutionResult, execute
 from manipulation.grasp_poses import GraspPose, grasp_pose
 from manipulation.plans import Grasp, Home, Plan, PlanFailure, Release, Step, Waypoint
 from manipulation.primitives import (
+    escalated_partial_pull_m,
     plan_cage_pinch_dilation,
     plan_endpoint_separation,
     plan_exposure,
@@ -22,6 +23,7 @@ __all__ = [
     "Step",
     "Waypoint",
     "check_clearance",
+    "escalated_partial_pull_m",
     "execute",
     "grasp_pose",
     "plan_cage_pinch_dilation",

@@ -49,6 +49,11 @@ MAX_GRASP_SLIDE_M = 0.04  # a dilation or exposure grasp with no room may move t
 SLIDE_STEP_PX = 2.0  # ... trying points this far apart, nearest first
 
 
+def escalated_partial_pull_m(repeats: int) -> float:
+    """A partial dilation that already ran `repeats` times from an unchanged look pulls twice as far each time."""
+    return min(PARTIAL_DILATION_M * 2.0**repeats, MAX_DILATION_M)
+
+
 def plan_cage_pinch_dilation(
     observation: Observation,
     workspace: Workspace,
@@ -58,13 +63,15 @@ def plan_cage_pinch_dilation(
     trace_px: np.ndarray,
     robot_config: RobotConfig,
     partial: bool = False,
+    partial_pull_m: float = PARTIAL_DILATION_M,
     wiggle: bool = False,
 ) -> Plan | PlanFailure:
     """Pinch one point, cage the other, pull them apart along the line joining them, put down.
 
     A full dilation pulls the grippers apart by the trace length between the two points (at least
     `MIN_DILATION_M`, at most `MAX_DILATION_M`, less where the reach or the workspace ends); a
-    partial one by `PARTIAL_DILATION_M`.
+    partial one by `partial_pull_m` (the paper's `PARTIAL_DILATION_M` unless escalated, see
+    `escalated_partial_pull_m`).
     """
     trace = as_trace(trace_px)
     picks, at_px = {}, {}
@@ -79,7 +86,7 @@ def plan_cage_pinch_dilation(
         return PlanFailure("degenerate_input", "the pinch and cage points coincide")
     direction = {"pinch": apart / np.linalg.norm(apart), "cage": -apart / np.linalg.norm(apart)}
     trace_between_m = abs(project_onto_trace(trace, at_px["pinch"])[1] - project_onto_trace(trace, at_px["cage"])[1]) / workspace.px_per_m
-    wanted_m = PARTIAL_DILATION_M if partial else float(np.clip(trace_between_m, MIN_DILATION_M, MAX_DILATION_M))
+    wanted_m = partial_pull_m if partial else float(np.clip(trace_between_m, MIN_DILATION_M, MAX_DILATION_M))
     start = {role: (*picks[role].position_m[:2], DILATION_HEIGHT_M) for role in picks}
     by_x = _arms_by_x({"pinch": pinch.position_m, "cage": cage.position_m})
 

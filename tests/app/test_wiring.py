@@ -36,3 +36,19 @@ def test_perturbing_skipped_cable_when_nothing_was_skipped_is_refused_by_name():
     with pytest.raises(JobFailed) as refused:
         manipulation.perturb_skipped(observation=None, state=state, cancel=threading.Event())
     assert refused.value.code == "nothing_skipped"
+
+
+@pytest.mark.parametrize("escalate, repeats, pull_m, wiggle", [(False, 2, 0.05, False), (True, 0, 0.05, False), (True, 2, 0.2, True)])
+def test_a_repeated_partial_dilation_escalates_only_when_configured(monkeypatch, escalate, repeats, pull_m, wiggle):
+    import manipulation
+    from manipulation import PlanFailure
+
+    seen = {}
+    monkeypatch.setattr(manipulation, "plan_cage_pinch_dilation", lambda *args, **kwargs: seen.update(kwargs) or PlanFailure("no_clearance", "stub"))
+    config = load_config(overrides={"session": {"escalate_repeated_dilations": escalate}})
+    cable = CableManipulation(config, backend=SimpleNamespace(workspace=None), rng=np.random.default_rng(0), requirements=None)
+    state = SimpleNamespace(grasp=SimpleNamespace(pinch_px=(10.0, 10.0), cage_px=(40.0, 10.0)), trace=SimpleNamespace(points=np.zeros((5, 2))))
+    with pytest.raises(JobFailed):
+        cable.dilate(None, state, True, repeats, threading.Event())
+    assert seen["partial"] is True
+    assert seen["partial_pull_m"] == pytest.approx(pull_m) and seen["wiggle"] is wiggle

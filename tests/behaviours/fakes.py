@@ -29,6 +29,7 @@ def state(end="ENDPOINT", knots=0, knotted=None, untraced_px=0.0):
             heuristic_knots=tuple(range(knots)),
             knotted=knotted,
             status="knotted" if knotted else "unknot",
+            genus=1 if knotted else 0,
         ),
         grasp=None,
         coverage=SimpleNamespace(untraced_px=untraced_px, whole=untraced_px <= 60.0, skipped_xy=(5.0, 5.0) if untraced_px else None),
@@ -75,6 +76,7 @@ class RecordingManipulation:
         self.robot, self.calls, self.outcome, self.block = robot, [], outcome or Outcome(), block
         self.refuse = set(refuse)
         self.cancelled = threading.Event()
+        self.dilation_repeats = []  # the `repeats` each dilate() call was given
 
     def _act(self, name, cancel):
         self.calls.append(name)
@@ -100,7 +102,8 @@ class RecordingManipulation:
     def expose(self, observation, state, cancel):
         return self._act("expose", cancel)
 
-    def dilate(self, observation, state, partial, cancel):
+    def dilate(self, observation, state, partial, repeats, cancel):
+        self.dilation_repeats.append(repeats)
         return self._act("partial_dilation" if partial else "dilation", cancel)
 
     def separate_endpoints(self, observation, state, cancel):

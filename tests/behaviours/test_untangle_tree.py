@@ -186,3 +186,21 @@ def test_fake_knot_is_untied_only_by_the_heuristic_baseline(make_services):
         tree.setup(services=services)
         assert tick_until_done(tree, period_s=0.001, max_ticks=2000) == Status.SUCCESS
         assert services.manipulation.calls == expected
+
+
+def test_a_dilation_from_an_unchanged_look_is_told_it_repeats_until_another_move_runs(make_services):
+    retrace = state(end="RETRACE")
+    looks = [retrace, retrace, retrace, state(end="EDGE"), retrace, state(), state()]
+    services = make_services(ScriptedPerception(endpoints=[[(1, 1)]], states=looks))
+    status, board = run(services)
+    assert status == Status.SUCCESS
+    assert services.manipulation.calls == ["partial_dilation"] * 3 + ["expose", "partial_dilation", "separation"]
+    assert services.manipulation.dilation_repeats == [0, 1, 2, 0]
+    assert board.get(keys.LAST_MOVE) is None  # the separation that verified is no dilation to repeat
+
+
+def test_a_missed_dilation_is_no_repeat_to_escalate(make_services):
+    services = make_services(ScriptedPerception(endpoints=[[(1, 1)]], states=[state(knots=1)]))
+    services.manipulation.outcome = Outcome(ok=False, reason="grasp_missed", message="no cable at the cage")
+    run(services, max_cycles=2)
+    assert services.manipulation.dilation_repeats == [0, 0]

@@ -4,7 +4,7 @@ import json
 import cv2
 import numpy as np
 
-from benchmarks.session_waste import session_waste
+from benchmarks.session_waste import session_waste, system_of
 
 
 def _record(folder, looks_and_moves, *, blank_look=False):
@@ -49,3 +49,10 @@ def test_whether_the_next_look_differed_is_counted_for_first_moves_and_repeats(t
     first, repeat = ("partial_dilation", False), ("partial_dilation", True)
     assert (waste.changed[first], waste.judged[first]) == (0, 1)  # the last move's next look never came
     assert (waste.changed[repeat], waste.judged[repeat]) == (1, 1)
+
+
+def test_a_session_is_named_by_its_settings_and_one_from_before_a_setting_counts_it_off():
+    learned = {"tracer": "learned", "knot_rule": "invariants", "retry_from_other_end": True, "verify_whole_trace": True}
+    assert system_of({"perception": learned, "session": {}}) == "ours"
+    assert system_of({"perception": learned, "session": {"escalate_repeated_dilations": True}}) == "ours_escalating"
+    assert system_of({"perception": {**learned, "tracer": "analytic"}, "session": {}}) == "other"

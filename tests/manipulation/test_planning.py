@@ -19,7 +19,7 @@ from manipulation import (
     plan_pick_and_place,
     validate,
 )
-from manipulation.primitives import MAX_GRASP_SLIDE_M, PARTIAL_DILATION_M, PERTURBATION_HALF_SIDE_M
+from manipulation.primitives import MAX_DILATION_M, MAX_GRASP_SLIDE_M, escalated_partial_pull_m, PARTIAL_DILATION_M, PERTURBATION_HALF_SIDE_M
 
 
 def _px(workspace, xy_m):
@@ -136,9 +136,16 @@ def test_partial_dilation_separates_five_cm_and_wiggle_zigzags(workspace, config
     kwargs = dict(pinch_px=_px(workspace, (0.1, 0.0)), cage_px=_px(workspace, (-0.1, 0.0)), trace_px=trace, robot_config=config.robot)
     partial = plan_cage_pinch_dilation(observation, workspace, partial=True, **kwargs)
     assert partial.parameters["pull_m"] == pytest.approx(PARTIAL_DILATION_M)
+    escalated = plan_cage_pinch_dilation(observation, workspace, partial=True, partial_pull_m=escalated_partial_pull_m(2), **kwargs)
+    assert escalated.parameters["pull_m"] == pytest.approx(4 * PARTIAL_DILATION_M)
     wiggled = plan_cage_pinch_dilation(observation, workspace, wiggle=True, **kwargs)
     lateral = [_target(wiggled, s.label, "right")[1] for s in _waypoints(wiggled) if s.label.startswith("pull")]
     assert len(lateral) > 2 and max(lateral) > 0.005 and min(lateral) < -0.005 and lateral[-1] == pytest.approx(0.0, abs=1e-6)
+
+
+def test_escalated_partial_pull_doubles_per_repeat_up_to_the_longest_pull():
+    assert [escalated_partial_pull_m(r) for r in range(3)] == pytest.approx([PARTIAL_DILATION_M, 2 * PARTIAL_DILATION_M, 4 * PARTIAL_DILATION_M])
+    assert escalated_partial_pull_m(20) == MAX_DILATION_M
 
 
 def test_dilation_is_cut_short_by_the_reach_and_refused_when_nothing_is_left(workspace, config, observe, straight_cable):
