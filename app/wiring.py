@@ -185,7 +185,7 @@ class CableManipulation:
 
         rows, cols = np.nonzero(cable_mask(observation.image))
         if len(rows) == 0:
-            raise JobFailed(FailureKind.PRECONDITION, "no_cable", "no cable visible to perturb")
+            raise JobFailed(FailureKind.PRECONDITION, "no_cable", "no cable in view to perturb: it left the workspace")
         pick = self.rng.integers(len(rows))
         return float(cols[pick]), float(rows[pick])
 

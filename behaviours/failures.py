@@ -18,12 +18,19 @@ class FailureKind(enum.Enum):
     CYCLE_LIMIT = "cycle_limit"  # the session used all its cycles (session.max_cycles)
 
 
+SESSION_ENDING_CODES = frozenset({"no_cable"})  # no cable in view: no move can bring it back, so no cycle can help
+
+
 @dataclass(frozen=True)
 class FailureReason:
     kind: FailureKind
     code: str  # short machine-readable tag, e.g. "grasp_missed", "no_endpoints"
     message: str
     behaviour: str
+
+    @property
+    def ends_session(self) -> bool:
+        return self.code in SESSION_ENDING_CODES
 
     def to_json(self) -> dict:
         return {**asdict(self), "kind": self.kind.value}

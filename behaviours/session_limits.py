@@ -52,7 +52,9 @@ class SessionTimeLimit(py_trees.decorators.Decorator):
 class CycleLimit(py_trees.decorators.Retry):
     """py_trees' Retry that, on its last failed cycle, says the session ended for want of cycles.
 
-    The last cycle's own reason stays in the record and in this reason's message.
+    The last cycle's own reason stays in the record and in this reason's message. A cycle that
+    failed for a reason no further cycle can mend (`FailureReason.ends_session`: the cable is out
+    of view) ends the session at once, with that reason.
     """
 
     def __init__(self, name: str, child: py_trees.behaviour.Behaviour, max_cycles: int):
@@ -63,9 +65,12 @@ class CycleLimit(py_trees.decorators.Retry):
         self.reporter.services = kwargs["services"]
 
     def update(self) -> Status:
+        last = self.reporter.last_failure()
+        if self.decorated.status == Status.FAILURE and last is not None and last.ends_session:
+            self.feedback_message = f"ended: {last}"
+            return Status.FAILURE
         status = super().update()
         if status == Status.FAILURE:
-            last = self.reporter.last_failure()
             self.reporter.report(
                 FailureKind.CYCLE_LIMIT, "max_cycles", f"{self.num_failures} cycles ended without success; the last: {last or 'no reason recorded'}"
             )

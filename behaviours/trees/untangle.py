@@ -16,7 +16,8 @@ perturbs the skipped cable, and verification needs a whole trace. Perception may
 twice (`perception.retry_from_other_end`, see `perception.state.other_end`); the tree sees one trace.
 
 Each cycle ends by asking `Untangled?`; until it holds, `CycleLimit` (py_trees' Retry) runs a
-fresh cycle. An action branch that fails records its typed reason and still ends the cycle (never
+fresh cycle, unless the cycle failed because no cable is in view (no cycle can mend that). An
+action branch that fails records its typed reason and still ends the cycle (never
 falls through to the next branch), so a failed dilation is retried from a new look rather than
 mistaken for "no knot".
 """

@@ -7,6 +7,8 @@ import pytest
 from py_trees.common import Status
 
 from behaviours import keys
+from behaviours.failures import FailureKind
+from behaviours.jobs import JobFailed
 from behaviours.ticking import tick_until_done
 from behaviours.trees import create_tree
 from config import load_config
@@ -204,3 +206,18 @@ def test_a_missed_dilation_is_no_repeat_to_escalate(make_services):
     services.manipulation.outcome = Outcome(ok=False, reason="grasp_missed", message="no cable at the cage")
     run(services, max_cycles=2)
     assert services.manipulation.dilation_repeats == [0, 0]
+
+
+def test_no_cable_in_view_ends_the_session_with_that_reason_instead_of_cycling(make_services):
+    services = make_services(ScriptedPerception(endpoints=[[]], states=[state()]))
+
+    def nothing_to_perturb(observation, near_px, cancel):
+        services.manipulation.calls.append("perturb")
+        raise JobFailed(FailureKind.PRECONDITION, "no_cable", "no cable in view to perturb: it left the workspace")
+
+    services.manipulation.perturb = nothing_to_perturb
+    status, board = run(services, max_cycles=10)
+    assert status == Status.FAILURE
+    assert services.manipulation.calls == ["perturb"] and board.get(keys.CYCLE) == 1
+    assert board.get(keys.FAILURE).code == "no_cable"
+    assert ("cycle_limit", "max_cycles") not in _failures(services)
