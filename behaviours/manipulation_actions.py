@@ -24,9 +24,13 @@ class LastMove:
     repeats: int  # moves of this primitive executed just before it from the same look
 
 
-def look_of(state) -> tuple:
+def look(trace_end: str, crossings: int, status: str, genus: int | None) -> tuple:
     """What the tree decides on: how the trace ended, its crossing count and the knot verdict."""
-    return (state.trace.end.name, len(state.crossings), state.topology.status, state.topology.genus)
+    return (trace_end, crossings, status, genus)
+
+
+def look_of(state) -> tuple:
+    return look(state.trace.end.name, len(state.crossings), state.topology.status, state.topology.genus)
 
 
 class ManipulationAction(JobBehaviour):

@@ -57,6 +57,7 @@ class Waste:
 
 def session_waste(folder: Path) -> Waste:
     """The counts of one session folder."""
+    from behaviours.manipulation_actions import look as tree_look
     from perception.endpoints import cable_mask, detect_endpoints
 
     waste = Waste(sessions=1)
@@ -79,7 +80,7 @@ def session_waste(folder: Path) -> Waste:
             waste.cable_at_border += bool(mask[:b].any() or mask[-b:].any() or mask[:, :b].any() or mask[:, -b:].any())
         elif kind == "state":
             topology = event["topology"]
-            look = (event["trace_end"], event["crossings"], topology["status"], topology.get("genus"))
+            look = tree_look(event["trace_end"], event["crossings"], topology["status"], topology.get("genus"))
             if pending is not None:
                 waste.judged[pending[1:]] += 1
                 waste.changed[pending[1:]] += look != pending[0]
