@@ -61,6 +61,7 @@ class ManipulationAction(JobBehaviour):
             "reason": outcome.reason,
             "message": outcome.message,
             "robot_seconds": float(outcome.robot_seconds),
+            "plan": outcome.parameters,
         }
         actions = list(self.blackboard.get(keys.ACTIONS))
         actions.append(entry)

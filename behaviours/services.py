@@ -20,6 +20,7 @@ class ActionOutcome(Protocol):
     reason: str | None
     message: str
     robot_seconds: float
+    parameters: dict  # what the move's plan chose (grasp points, pull length), for the record
 
 
 class PerceptionService(Protocol):

@@ -24,6 +24,7 @@ class ExecutionResult:
     robot_seconds: float
     wall_seconds: float
     steps_done: int
+    parameters: dict  # the plan's own (`Plan.parameters`: where it grasped, how far it pulled), for the record
 
 
 def execute(plan: Plan, robot: BimanualRobot, cancel: threading.Event | None = None) -> ExecutionResult:
@@ -35,7 +36,9 @@ def execute(plan: Plan, robot: BimanualRobot, cancel: threading.Event | None = N
     wall_start, robot_start = time.monotonic(), robot.robot_seconds
 
     def result(reason: str | None, message: str, steps_done: int) -> ExecutionResult:
-        return ExecutionResult(reason is None, reason, message, robot.robot_seconds - robot_start, time.monotonic() - wall_start, steps_done)
+        return ExecutionResult(
+            reason is None, reason, message, robot.robot_seconds - robot_start, time.monotonic() - wall_start, steps_done, dict(plan.parameters)
+        )
 
     failure = validate(plan, plan.workspace, plan.robot_config)
     if failure is not None:

@@ -120,6 +120,7 @@ def plan_cage_pinch_dilation(
             "wanted_m": wanted_m,
             "pull_m": share["pinch"] + share["cage"],
             "partial": partial,
+            "wiggle": wiggle,
             "pinch_px": tuple(float(v) for v in at_px["pinch"]),
             "cage_px": tuple(float(v) for v in at_px["cage"]),
         }

@@ -42,6 +42,7 @@ class Outcome:
     reason: str | None = None
     message: str = ""
     robot_seconds: float = 5.0
+    parameters: dict = field(default_factory=dict)
 
 
 class FakeRobot:

@@ -194,9 +194,11 @@ def test_a_dilation_from_an_unchanged_look_is_told_it_repeats_until_another_move
     retrace = state(end="RETRACE")
     looks = [retrace, retrace, retrace, state(end="EDGE"), retrace, state(), state()]
     services = make_services(ScriptedPerception(endpoints=[[(1, 1)]], states=looks))
+    services.manipulation.outcome = Outcome(parameters={"pull_m": 0.05})
     status, board = run(services)
     assert status == Status.SUCCESS
     assert services.manipulation.calls == ["partial_dilation"] * 3 + ["expose", "partial_dilation", "separation"]
+    assert all(action["plan"] == {"pull_m": 0.05} for action in board.get(keys.ACTIONS))  # each move's plan is recorded
     assert services.manipulation.dilation_repeats == [0, 1, 2, 0]
     assert board.get(keys.LAST_MOVE) is None  # the separation that verified is no dilation to repeat
 

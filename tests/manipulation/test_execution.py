@@ -17,7 +17,7 @@ def _pick_plan(workspace, config, target=(0.1, 0.0, 0.004)):
         Release("right"),
         Home(),
     )
-    return Plan("pick", steps, workspace, config.robot)
+    return Plan("pick", steps, workspace, config.robot, {"grasp_m": target})
 
 
 def test_steps_run_in_order_and_time_is_reported(workspace, config, make_robot):
@@ -28,6 +28,7 @@ def test_steps_run_in_order_and_time_is_reported(workspace, config, make_robot):
     assert isinstance(robot.calls[0][1], GripperTarget)  # one arm: a single target
     assert set(robot.calls[3][1]) == {"left", "right"}  # both arms: moved together
     assert result.robot_seconds == 6.0 and result.steps_done == 6 and result.wall_seconds >= 0.0
+    assert result.parameters == {"grasp_m": (0.1, 0.0, 0.004)}  # what the plan chose reaches the session record
 
 
 @pytest.mark.parametrize("target, reason", [((0.0, 0.6, 0.004), "outside_workspace"), ((-0.49, 0.37, 0.004), "unreachable")])
