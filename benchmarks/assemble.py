@@ -20,6 +20,7 @@ SECTIONS = [
     ("Untangling sessions", "untangling.md"),
     ("Untangling sessions at the paper's 15-minute limit", "untangling_paper_limit.md"),
     ("Untangling sessions: where the moves went", "session_waste.md"),
+    ("Untangling sessions: where the moves went, with repeated dilations escalated", "session_waste_escalating.md"),
 ]
 INTRO = """# Benchmarks
 

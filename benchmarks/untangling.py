@@ -12,15 +12,22 @@ the episodes already there, so an interrupted run loses nothing; the table in --
 built from that file. Session records go to --out.
 
 Carry-over: the cap only stops a session, it changes no decision before that, and sessions are
-deterministic under the pinned versions (constraints.txt). So an episode that ended on its own
-under a lower cap (any result but the time limit) is that session at every higher cap too; it
-is copied to the higher cap, marked with `carried_from_minutes`, instead of being run again.
-`--no-carry-over` runs everything.
+deterministic under the pinned versions (constraints.txt) on one machine. Not across machines:
+the same session on another CPU drifts in the last digits of the physics and then takes other
+decisions (D2 seed 2000: 0.4796 robot minutes on one machine, 0.4776 on another), so each episode
+records its `machine`. An episode that ended on its own under a lower cap (any result but the
+time limit), on this machine, is that session at every higher cap too; it is copied to the higher
+cap, marked with `carried_from_minutes`, instead of being run again. `--no-carry-over` runs
+everything.
+
+An episode whose run raises is reported by name and left out of the episodes file (a rerun tries
+it again); the others go on, and the run exits non-zero.
 """
 from __future__ import annotations
 
 import argparse
 import json
+import platform
 import sys
 from collections import Counter
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -81,6 +88,7 @@ class Episode:
     failures: dict  # "kind/code" -> how often the session met it
     carried_from_minutes: float | None = None  # copied from the run under this lower cap (see Carry-over)
     knots_left: int | None = None  # prime knots in the ground truth at the end (None: unnamed, or not recorded)
+    machine: str | None = None  # the CPU it ran on (None: not recorded); sessions repeat exactly only on the same one
 
     @property
     def success(self) -> bool:
@@ -93,7 +101,6 @@ def run_episode(system: str, tier: str, seed: int, out_dir: str, max_minutes: fl
     torch.set_num_threads(1)
     from app.session import run_session
     from config import load_config
-    from hardware.sim.scenes import generate_valid_scene
 
     system_overrides = SYSTEMS[system][0]
     overrides = {
@@ -104,27 +111,61 @@ def run_episode(system: str, tier: str, seed: int, out_dir: str, max_minutes: fl
         },
     }
     config = load_config(overrides=overrides)
-    knots = sum(summand_count(name) for name in generate_valid_scene(tier, seed, config).expected)
+    knots = _scene_knots(config)
     summary = run_session(config, printer=lambda *_: None)
-    closures = summary.ground_truth_closures
-    if summary.untangled:
-        outcome = "success" if summary.ground_truth_unknotted else "false_termination"
+    return episode_of(system, max_minutes, knots, asdict(summary), this_machine())
+
+
+def recovered_episode(folder: Path, machine: str) -> Episode:
+    """The episode a finished session folder is, for a run whose row was never written (`--recover`)."""
+    from benchmarks.session_waste import system_of
+    from config import load_config
+
+    saved = json.loads((folder / "config.json").read_text())
+    summary = json.loads((folder / "summary.json").read_text())
+    config = load_config(overrides=saved)
+    return episode_of(system_of(saved), config.session.max_minutes, _scene_knots(config), summary, machine)
+
+
+def episode_of(system: str, max_minutes: float, knots: int, summary: dict, machine: str) -> Episode:
+    """An episode from a session's summary (`app.session.SessionSummary` as a dict)."""
+    closures = summary["ground_truth_closures"]
+    if summary["untangled"]:
+        outcome = "success" if summary["ground_truth_unknotted"] else "false_termination"
     else:
-        outcome = "unverified" if summary.ground_truth_unknotted else "not_untied"
+        outcome = "unverified" if summary["ground_truth_unknotted"] else "not_untied"
     return Episode(
         system=system,
-        tier=tier,
-        seed=seed,
+        tier=summary["scene"],
+        seed=summary["seed"],
         max_minutes=max_minutes,
         outcome=outcome,
-        result=summary.result,
-        actions=len(summary.actions),
+        result=summary["result"],
+        actions=len(summary["actions"]),
         knots=knots,
-        robot_minutes=summary.robot_seconds / 60.0,
-        wall_seconds=summary.wall_seconds,
-        failures=_failure_counts(Path(summary.folder) / "events.jsonl"),
+        robot_minutes=summary["robot_seconds"] / 60.0,
+        wall_seconds=summary["wall_seconds"],
+        failures=_failure_counts(Path(summary["folder"]) / "events.jsonl"),
         knots_left=None if closures is None or None in closures else sum(summand_count(name) for name in closures),
+        machine=machine,
     )
+
+
+def _scene_knots(config) -> int:
+    """Prime knots tied in the session's scene (a D3 cable has two in series)."""
+    from hardware.sim.scenes import generate_valid_scene
+
+    return sum(summand_count(name) for name in generate_valid_scene(config.session.scene, config.session.seed, config).expected)
+
+
+def this_machine() -> str:
+    """The CPU's model name, which decides the physics' last digits."""
+    cpuinfo = Path("/proc/cpuinfo")
+    if cpuinfo.is_file():
+        for line in cpuinfo.read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    return platform.processor() or platform.machine()
 
 
 def summand_count(closure: str) -> int:
@@ -132,12 +173,12 @@ def summand_count(closure: str) -> int:
     return 0 if closure == "0_1" else len(closure.split("#"))
 
 
-def carried_over(episodes: list[Episode], jobs: set[tuple[str, str, int]], max_minutes: float) -> list[Episode]:
-    """The `jobs` (system, tier, seed) that an episode under a lower cap already answers for `max_minutes`."""
+def carried_over(episodes: list[Episode], jobs: set[tuple[str, str, int]], max_minutes: float, machine: str) -> list[Episode]:
+    """The `jobs` (system, tier, seed) that an episode under a lower cap, run on `machine`, already answers for `max_minutes`."""
     carried = {}
     for e in sorted(episodes, key=lambda e: e.max_minutes):
         key = (e.system, e.tier, e.seed)
-        if key in jobs and e.max_minutes < max_minutes and not e.result.startswith("time_limit/"):
+        if key in jobs and e.machine == machine and e.max_minutes < max_minutes and not e.result.startswith("time_limit/"):
             carried[key] = replace(e, max_minutes=max_minutes, carried_from_minutes=e.carried_from_minutes or e.max_minutes)
     return list(carried.values())
 
@@ -232,15 +273,24 @@ def main() -> None:
     parser.add_argument("--episodes-file", default=str(RESULTS / "untangling_episodes.jsonl"))
     parser.add_argument("--no-carry-over", action="store_true", help="run every episode, even one a lower cap already ended on its own")
     parser.add_argument("--report", action="store_true", help="run nothing; tabulate every episode in --episodes-file at this cap")
+    parser.add_argument(
+        "--recover", nargs="+", type=Path, metavar="SESSION",
+        help="run nothing; add the episodes of these finished session folders that the file lacks (a run cut off before "
+        "writing them), as run on this machine",
+    )
     args = parser.parse_args()
     episodes_file = Path(args.episodes_file)
+    failed = []  # episodes whose run raised, named with the error
+    if args.recover:
+        _recover(args.recover, episodes_file)
+        return
     if not args.report:
         seeds = args.seeds or [FIRST_SEED + i for i in range(args.episodes)]
         wanted = {(s, t, seed) for t in args.tiers for seed in seeds for s in args.systems}
         known = _load(episodes_file)
         done = {(e.system, e.tier, e.seed) for e in known if e.max_minutes == args.max_minutes}
         if not args.no_carry_over:
-            carried = carried_over(known, wanted - done, args.max_minutes)
+            carried = carried_over(known, wanted - done, args.max_minutes, this_machine())
             with episodes_file.open("a") as out:
                 out.writelines(json.dumps(asdict(e)) + "\n" for e in carried)
             done |= {(e.system, e.tier, e.seed) for e in carried}
@@ -248,10 +298,17 @@ def main() -> None:
         # one system at a time, tiers interleaved, so a run cut short still covers every tier
         jobs = sorted(wanted - done, key=lambda job: (list(SYSTEMS).index(job[0]), job[2], job[1]))
         with ProcessPoolExecutor(max_workers=args.workers) as pool:
-            futures = [pool.submit(run_episode, s, t, seed, args.out, args.max_minutes) for s, t, seed in jobs]
+            futures = {pool.submit(run_episode, s, t, seed, args.out, args.max_minutes): (s, t, seed) for s, t, seed in jobs}
             for future in tqdm(as_completed(futures), total=len(futures), desc="episodes"):
+                try:
+                    episode = future.result()
+                except Exception as error:  # one broken episode must not lose the rows of the others
+                    system, tier, seed = futures[future]
+                    failed.append(f"{system} {tier} seed {seed}: {type(error).__name__}: {error}")
+                    tqdm.write(f"episode failed, not recorded: {failed[-1]}")
+                    continue
                 with episodes_file.open("a") as out:
-                    out.write(json.dumps(asdict(future.result())) + "\n")
+                    out.write(json.dumps(asdict(episode)) + "\n")
     episodes = sorted(
         (e for e in _load(episodes_file) if e.tier in args.tiers and e.max_minutes == args.max_minutes),
         key=lambda e: (e.tier, e.system, e.seed),
@@ -268,6 +325,25 @@ def main() -> None:
     )
     Path(args.results).write_text(text)
     print(text)
+    if failed:
+        raise SystemExit(f"{len(failed)} episode(s) raised and were not recorded:\n" + "\n".join(failed))
+
+
+def _recover(folders: list[Path], episodes_file: Path) -> None:
+    known = {(e.system, e.tier, e.seed, e.max_minutes) for e in _load(episodes_file)}
+    for folder in folders:
+        if not (folder / "summary.json").is_file():
+            print(f"{folder}: no summary.json (the session did not finish), skipped")
+            continue
+        episode = recovered_episode(folder, this_machine())
+        key = (episode.system, episode.tier, episode.seed, episode.max_minutes)
+        if key in known:
+            print(f"{folder}: {episode.system} {episode.tier} seed {episode.seed} is already in {episodes_file.name}, skipped")
+            continue
+        with episodes_file.open("a") as out:
+            out.write(json.dumps(asdict(episode)) + "\n")
+        known.add(key)
+        print(f"{folder}: recovered {episode.system} {episode.tier} seed {episode.seed} ({episode.outcome})")
 
 
 def _carried_note(episodes: list[Episode]) -> str:
