@@ -147,9 +147,9 @@ class Dilate(ManipulationAction):
 
     def inputs(self):
         observation, state = super().inputs()
-        look, last = look_of(state), self.blackboard.get(keys.LAST_MOVE)
-        repeats = last.repeats + 1 if last is not None and (last.primitive, last.look) == (self.primitive, look) else 0
-        self._move = LastMove(self.primitive, look, repeats)
+        seen, last = look_of(state), self.blackboard.get(keys.LAST_MOVE)
+        repeats = last.repeats + 1 if last is not None and (last.primitive, last.look) == (self.primitive, seen) else 0
+        self._move = LastMove(self.primitive, seen, repeats)
         return observation, state, repeats
 
     def work(self, inputs, cancel: threading.Event):

@@ -40,23 +40,18 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 RESULTS = Path(__file__).resolve().parent / "results"
 FIRST_SEED = 2000
+OURS_PERCEPTION = {"tracer": "learned", "knot_rule": "invariants", "retry_from_other_end": True, "verify_whole_trace": True}
 SYSTEMS = {  # name: (config overrides, what the report says it is)
     "ours": (
-        {
-            "perception": {"tracer": "learned", "knot_rule": "invariants", "retry_from_other_end": True, "verify_whole_trace": True},
-            "session": {"escalate_repeated_dilations": False},
-        },
+        {"perception": OURS_PERCEPTION, "session": {"escalate_repeated_dilations": False}},
         "learned tracer, knot decisions from invariants, a retraced or incomplete trace traced again from the other end, untangled only on a whole trace",
     ),
     "ours_escalating": (
-        {
-            "perception": {"tracer": "learned", "knot_rule": "invariants", "retry_from_other_end": True, "verify_whole_trace": True},
-            "session": {"escalate_repeated_dilations": True},
-        },
+        {"perception": OURS_PERCEPTION, "session": {"escalate_repeated_dilations": True}},
         "ours, and a dilation planned from the same look as the one before wiggles (a partial one also pulls twice as far per repeat)",
     ),
     "ours_one_end": (
-        {"perception": {"tracer": "learned", "knot_rule": "invariants", "retry_from_other_end": False, "verify_whole_trace": True}},
+        {"perception": {**OURS_PERCEPTION, "retry_from_other_end": False}},
         "ours without tracing again from the other end (one trace per look, as the paper)",
     ),
     "baseline": (
@@ -331,11 +326,12 @@ def main() -> None:
 
 def _recover(folders: list[Path], episodes_file: Path) -> None:
     known = {(e.system, e.tier, e.seed, e.max_minutes) for e in _load(episodes_file)}
+    machine = this_machine()
     for folder in folders:
         if not (folder / "summary.json").is_file():
             print(f"{folder}: no summary.json (the session did not finish), skipped")
             continue
-        episode = recovered_episode(folder, this_machine())
+        episode = recovered_episode(folder, machine)
         key = (episode.system, episode.tier, episode.seed, episode.max_minutes)
         if key in known:
             print(f"{folder}: {episode.system} {episode.tier} seed {episode.seed} is already in {episodes_file.name}, skipped")
