@@ -189,8 +189,8 @@ def _failure_counts(events_path: Path) -> dict:
 
 def table(episodes: list[Episode], tiers: list[str]) -> str:
     lines = [
-        "| tier | system | success | false terminations | untied, not verified | still knotted | a knot untied | actions / episode | robot min / knot (successes) | wall s / episode |",
-        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+        "| tier | system | success | false terminations | untied, not verified | still knotted | a knot untied | actions / episode | robot min / knot (successes) | wall s / episode | machine |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     for tier in tiers:
         for system in SYSTEMS:
@@ -203,9 +203,17 @@ def table(episodes: list[Episode], tiers: list[str]) -> str:
             lines.append(
                 f"| {tier} | {system} | {len(wins)}/{len(runs)} | {count['false_termination']} | {count['unverified']} | "
                 f"{count['not_untied']} | {_some_knot_untied(runs)} | {sum(e.actions for e in runs) / len(runs):.1f} | {per_knot} | "
-                f"{sum(e.wall_seconds for e in runs) / len(runs):.0f} |"
+                f"{sum(e.wall_seconds for e in runs) / len(runs):.0f} | {_machines(runs)} |"
             )
     return "\n".join(lines)
+
+
+def _machines(runs: list[Episode]) -> str:
+    """Where the runs ran: the physics' last digits, and so each session's course, depend on it."""
+    count = Counter(e.machine or "not recorded" for e in runs)
+    if len(count) == 1:
+        return next(iter(count))
+    return ", ".join(f"{machine}: {n}" for machine, n in count.most_common())
 
 
 def _some_knot_untied(runs: list[Episode]) -> str:

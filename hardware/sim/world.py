@@ -362,26 +362,48 @@ def resample_equal_chords(polyline_m: np.ndarray, segments: int) -> np.ndarray:
     length: a compressed edge would spring apart on the first step. The chord is the longest that
     still fits `segments` times (bisection), so the last point lands on the polyline's end.
     """
+    points = _longest_chords(polyline_m, segments, 0.0)
+    if points is None or not _ends_at(points, polyline_m):
+        # A chord that is a whole fraction of the polyline's segments (the bisection's first
+        # probe on an already equal-chord polyline) puts roots exactly on vertices, and one
+        # rounded past its vertex makes the walk skip ahead: a chord that fits reads as one
+        # that does not, and the bisection settles far too short. Rounding is forgiven only
+        # here, so that every scene this walk already lays keeps its vertices bit for bit.
+        points = _longest_chords(polyline_m, segments, _ROOT_ROUNDING)
+    if points is None:
+        raise ValueError(f"cannot place {segments} equal chords along a polyline this short")
+    return points
+
+
+# How far past a segment's end (as a fraction of it) a root may be rounded and still count.
+_ROOT_ROUNDING = 1e-9
+
+
+def _longest_chords(polyline_m: np.ndarray, segments: int, rounding: float) -> np.ndarray | None:
     low, high = 0.0, float(np.linalg.norm(np.diff(polyline_m, axis=0), axis=1).sum()) / segments
     best = None
     for _ in range(40):
         chord = 0.5 * (low + high)
-        points = _walk_chords(polyline_m, chord, segments)
+        points = _walk_chords(polyline_m, chord, segments, rounding)
         if points is None:
             high = chord
         else:
             low, best = chord, points
-    if best is None:
-        raise ValueError(f"cannot place {segments} equal chords along a polyline this short")
     return best
 
 
-def _walk_chords(polyline_m: np.ndarray, chord: float, segments: int) -> np.ndarray | None:
+def _ends_at(points_m: np.ndarray, polyline_m: np.ndarray) -> bool:
+    """Whether the walk's last point is within half a chord of the polyline's end."""
+    chord = np.linalg.norm(points_m[1] - points_m[0])
+    return bool(np.linalg.norm(points_m[-1] - polyline_m[-1]) <= 0.5 * chord)
+
+
+def _walk_chords(polyline_m: np.ndarray, chord: float, segments: int, rounding: float) -> np.ndarray | None:
     """Step `segments` chords of length `chord` along the polyline; None if it runs off the end."""
     points = [polyline_m[0]]
     segment, t = 0, 0.0
     for _ in range(segments):
-        found = _next_on_sphere(polyline_m, points[-1], chord, segment, t)
+        found = _next_on_sphere(polyline_m, points[-1], chord, segment, t, rounding)
         if found is None:
             return None
         segment, t = found
@@ -389,8 +411,9 @@ def _walk_chords(polyline_m: np.ndarray, chord: float, segments: int) -> np.ndar
     return np.array(points)
 
 
-def _next_on_sphere(polyline_m: np.ndarray, centre: np.ndarray, radius: float, segment: int, t: float):
-    """First point after (segment, t) at distance `radius` from `centre`, as (segment, t)."""
+def _next_on_sphere(polyline_m: np.ndarray, centre: np.ndarray, radius: float, segment: int, t: float, rounding: float):
+    """First point after (segment, t) at distance `radius` from `centre`, as (segment, t); a root
+    up to `rounding` outside the segment is taken as its nearer end."""
     for s in range(segment, len(polyline_m) - 1):
         a, b = polyline_m[s], polyline_m[s + 1]
         d = b - a
@@ -401,8 +424,8 @@ def _next_on_sphere(polyline_m: np.ndarray, centre: np.ndarray, radius: float, s
             continue
         root = (-qb + np.sqrt(disc)) / (2 * qa)
         start = t if s == segment else 0.0
-        if start <= root <= 1.0:
-            return s, root
+        if start - rounding <= root <= 1.0 + rounding:
+            return s, min(max(root, start), 1.0)
     return None
 
 

@@ -8,7 +8,7 @@ from config import load_config
 from hardware.interfaces import GraspMode, GripperTarget
 from hardware.sim.backend import make_sim_backend
 from hardware.sim.ground_truth import find_crossings, ground_truth
-from hardware.sim.world import SimWorld
+from hardware.sim.world import SimWorld, resample_equal_chords
 
 CONFIG = load_config()
 RADIUS_M = CONFIG.cable.radius_m
@@ -55,6 +55,16 @@ def test_polyline_becomes_equal_chords_of_its_own_length():
     np.testing.assert_allclose(points[[0, -1]], polyline[[0, -1]], atol=1e-3)
     np.testing.assert_allclose(points, world.data.flexvert_xpos[: len(points)], atol=1e-12)
 
+
+
+def test_an_equal_chord_polyline_resamples_to_itself():
+    # Scene layouts hand the simulator polylines that are already equal chords. The bisection's
+    # first probe, half a chord, then lands on vertices exactly up to rounding; these turns made
+    # the walk skip a vertex, and the cable came out about half its length (D3 seed 2005).
+    turns = np.cumsum([0.1, -0.2, 0.3, 0.6, 0.5, -0.1])
+    steps_m = 0.01 * np.column_stack([np.cos(turns), np.sin(turns), np.zeros(len(turns))])
+    polyline = np.vstack([np.zeros(3), np.cumsum(steps_m, axis=0)])
+    np.testing.assert_allclose(resample_equal_chords(polyline, len(turns)), polyline, atol=1e-9)
 
 TOO_SHORT_FOR_100_SEGMENTS = straight_polyline((0, 0), (0.5, 0))
 
