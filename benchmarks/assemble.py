@@ -19,6 +19,7 @@ SECTIONS = [
     ("Manipulation primitives", "manipulation.md"),
     ("Untangling sessions", "untangling.md"),
     ("Untangling sessions at the paper's 15-minute limit", "untangling_paper_limit.md"),
+    ("Untangling sessions on one machine: ours beside ours_escalating", "untangling_machine_check.md"),
     ("Untangling sessions: where the moves went", "session_waste.md"),
     ("Untangling sessions: where the moves went, with repeated dilations escalated", "session_waste_escalating.md"),
 ]

@@ -2,10 +2,11 @@
 
     .venv/bin/python benchmarks/untangling.py --tiers D1 D2 D3 --episodes 15 --workers 2
 
-Each episode is one `app.session.run_session` on a held-out scene (seeds from 2000), with the
-default system (learned tracer, knot decisions from invariants, a retraced trace retried from the
-other end), the same without that retry (`ours_one_end`, the paper's single trace per look), and
-the baseline (analytic tracer, the paper's heuristic knot rule) on the same scenes. Success = the
+Each episode is one `app.session.run_session` on a held-out scene (seeds from 2000), with ours
+(learned tracer, knot decisions from invariants, a retraced trace retried from the other end),
+the default (`ours_escalating`: ours, escalating dilations repeated from looks the tree cannot
+tell apart), ours without the retry (`ours_one_end`, the paper's single trace per look), and the
+baseline (analytic tracer, the paper's heuristic knot rule) on the same scenes. Success = the
 ground truth is unknotted and the tree said so; a false termination = the tree said untangled but
 the cable is knotted. Each finished episode is appended to --episodes (JSON lines) at once, and a rerun skips
 the episodes already there, so an interrupted run loses nothing; the table in --results is
@@ -15,10 +16,12 @@ Carry-over: the cap only stops a session, it changes no decision before that, an
 deterministic under the pinned versions (constraints.txt) on one machine. Not across machines:
 the same session on another CPU drifts in the last digits of the physics and then takes other
 decisions (D2 seed 2000: 0.4796 robot minutes on one machine, 0.4776 on another), so each episode
-records its `machine`. An episode that ended on its own under a lower cap (any result but the
-time limit), on this machine, is that session at every higher cap too; it is copied to the higher
-cap, marked with `carried_from_minutes`, instead of being run again. `--no-carry-over` runs
-everything.
+records its `machine`. Nor under load: the session clock counts compute as wall time, and the
+knot invariants have a wall-clock limit (a look whose analysis runs out reads "unknown"), so run
+nothing heavy beside a benchmark; --workers up to the core count. An episode that ended on its own
+under a lower cap (any result but the time limit), on this machine, is that session at every
+higher cap too; it is copied to the higher cap, marked with `carried_from_minutes`, instead of
+being run again. `--no-carry-over` runs everything.
 
 An episode whose run raises is reported by name and left out of the episodes file (a rerun tries
 it again); the others go on, and the run exits non-zero.
@@ -44,14 +47,14 @@ OURS_PERCEPTION = {"tracer": "learned", "knot_rule": "invariants", "retry_from_o
 SYSTEMS = {  # name: (config overrides, what the report says it is)
     "ours": (
         {"perception": OURS_PERCEPTION, "session": {"escalate_repeated_dilations": False}},
-        "learned tracer, knot decisions from invariants, a retraced or incomplete trace traced again from the other end, untangled only on a whole trace",
+        "learned tracer, knot decisions from invariants, a retraced or incomplete trace traced again from the other end, untangled only on a whole trace; no escalation (the default until the escalation was measured on D1-D3)",
     ),
     "ours_escalating": (
         {"perception": OURS_PERCEPTION, "session": {"escalate_repeated_dilations": True}},
-        "ours, and a dilation planned from the same look as the one before wiggles (a partial one also pulls twice as far per repeat)",
+        "the default: ours, and a dilation planned from the same look as the one before wiggles (a partial one also pulls twice as far per repeat)",
     ),
     "ours_one_end": (
-        {"perception": {**OURS_PERCEPTION, "retry_from_other_end": False}},
+        {"perception": {**OURS_PERCEPTION, "retry_from_other_end": False}, "session": {"escalate_repeated_dilations": False}},
         "ours without tracing again from the other end (one trace per look, as the paper)",
     ),
     "baseline": (
@@ -365,8 +368,10 @@ def _command(args: argparse.Namespace, systems: list[str]) -> str:
         words += ["--systems", *systems]
     words.append(f"--max-minutes {args.max_minutes:g}")
     results, root = Path(args.results).resolve(), RESULTS.parents[1]
-    if results != RESULTS / "untangling.md":
-        words.append(f"--results {results.relative_to(root) if results.is_relative_to(root) else results}")
+    episodes = Path(args.episodes_file).resolve()
+    for flag, path, default in (("--episodes-file", episodes, "untangling_episodes.jsonl"), ("--results", results, "untangling.md")):
+        if path != RESULTS / default:
+            words.append(f"{flag} {path.relative_to(root) if path.is_relative_to(root) else path}")
     return " ".join(words)
 
 

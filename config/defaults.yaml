@@ -54,7 +54,7 @@ session:
   max_minutes: 15.0      # the paper's limit per rollout, on the session clock (robot + compute time)
   max_cycles: 200        # a guard against cycling without acting; at 60, 15-minute sessions ran out of cycles first
   stalled_moves_before_perturbing: 2   # moves in a row that left the cable as it was (refused, grasp missed) before the untangling tree perturbs instead
-  escalate_repeated_dilations: false   # a dilation planned from the same look as the last one wiggles, and a partial one pulls twice as far per repeat (not in the paper; off until measured on every tier)
+  escalate_repeated_dilations: true    # a dilation planned from the same look as the last one wiggles, and a partial one pulls twice as far per repeat (not in the paper; BENCHMARKS.md: ours_escalating)
   snapshots: changes
   out_dir: runs
 yumi:                    # the real workcell; unused in simulation
