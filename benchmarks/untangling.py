@@ -260,6 +260,12 @@ def failure_table(episodes: list[Episode], tiers: list[str]) -> str:
     return "\n".join(lines)
 
 
+def _append(path: Path, episodes: list[Episode]) -> None:
+    """Add rows at once, so a run cut off later keeps them."""
+    with path.open("a") as out:
+        out.writelines(json.dumps(asdict(e)) + "\n" for e in episodes)
+
+
 def _load(path: Path) -> list[Episode]:
     if not path.is_file():
         return []
@@ -286,10 +292,10 @@ def main() -> None:
     )
     args = parser.parse_args()
     episodes_file = Path(args.episodes_file)
-    failed = []  # episodes whose run raised, named with the error
     if args.recover:
         _recover(args.recover, episodes_file)
         return
+    failed = []  # episodes whose run raised, named with the error
     if not args.report:
         seeds = args.seeds or [FIRST_SEED + i for i in range(args.episodes)]
         wanted = {(s, t, seed) for t in args.tiers for seed in seeds for s in args.systems}
@@ -297,8 +303,7 @@ def main() -> None:
         done = {(e.system, e.tier, e.seed) for e in known if e.max_minutes == args.max_minutes}
         if not args.no_carry_over:
             carried = carried_over(known, wanted - done, args.max_minutes, this_machine())
-            with episodes_file.open("a") as out:
-                out.writelines(json.dumps(asdict(e)) + "\n" for e in carried)
+            _append(episodes_file, carried)
             done |= {(e.system, e.tier, e.seed) for e in carried}
             print(f"{len(carried)} episodes carried over from lower caps")
         # one system at a time, tiers interleaved, so a run cut short still covers every tier
@@ -313,8 +318,7 @@ def main() -> None:
                     failed.append(f"{system} {tier} seed {seed}: {type(error).__name__}: {error}")
                     tqdm.write(f"episode failed, not recorded: {failed[-1]}")
                     continue
-                with episodes_file.open("a") as out:
-                    out.write(json.dumps(asdict(episode)) + "\n")
+                _append(episodes_file, [episode])
     episodes = sorted(
         (e for e in _load(episodes_file) if e.tier in args.tiers and e.max_minutes == args.max_minutes),
         key=lambda e: (e.tier, e.system, e.seed),
@@ -347,8 +351,7 @@ def _recover(folders: list[Path], episodes_file: Path) -> None:
         if key in known:
             print(f"{folder}: {episode.system} {episode.tier} seed {episode.seed} is already in {episodes_file.name}, skipped")
             continue
-        with episodes_file.open("a") as out:
-            out.write(json.dumps(asdict(episode)) + "\n")
+        _append(episodes_file, [episode])
         known.add(key)
         print(f"{folder}: recovered {episode.system} {episode.tier} seed {episode.seed} ({episode.outcome})")
 

@@ -21,6 +21,7 @@ SETTLE_MIN_S = 0.2  # a cable placed in the air starts at rest: never stop befor
 SETTLED_SPEED_M_PER_S = 0.005  # fastest vertex below this: the cable lies still
 _STATE_SPEC = mujoco.mjtState.mjSTATE_INTEGRATION  # everything mj_step reads, plastic state included
 _BLOW_UP_WARNINGS = (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL)
+_ROOT_ROUNDING = 1e-9  # how far past a segment's end (a fraction of it) a rounded root still counts as on it
 
 
 class SimulationUnstable(HardwareError):
@@ -373,10 +374,6 @@ def resample_equal_chords(polyline_m: np.ndarray, segments: int) -> np.ndarray:
     if points is None:
         raise ValueError(f"cannot place {segments} equal chords along a polyline this short")
     return points
-
-
-# How far past a segment's end (as a fraction of it) a root may be rounded and still count.
-_ROOT_ROUNDING = 1e-9
 
 
 def _longest_chords(polyline_m: np.ndarray, segments: int, rounding: float) -> np.ndarray | None:

@@ -56,7 +56,6 @@ def test_polyline_becomes_equal_chords_of_its_own_length():
     np.testing.assert_allclose(points, world.data.flexvert_xpos[: len(points)], atol=1e-12)
 
 
-
 def test_an_equal_chord_polyline_resamples_to_itself():
     # Scene layouts hand the simulator polylines that are already equal chords. The bisection's
     # first probe, half a chord, then lands on vertices exactly up to rounding; these turns made
@@ -65,6 +64,7 @@ def test_an_equal_chord_polyline_resamples_to_itself():
     steps_m = 0.01 * np.column_stack([np.cos(turns), np.sin(turns), np.zeros(len(turns))])
     polyline = np.vstack([np.zeros(3), np.cumsum(steps_m, axis=0)])
     np.testing.assert_allclose(resample_equal_chords(polyline, len(turns)), polyline, atol=1e-9)
+
 
 TOO_SHORT_FOR_100_SEGMENTS = straight_polyline((0, 0), (0.5, 0))
 
