@@ -93,8 +93,13 @@ class CableManipulation:
         self.config, self.backend, self.rng, self.requirements = config, backend, rng, requirements
 
     def perturb(self, observation: Observation, near_px, cancel: threading.Event):
+        """Near `near_px`; with none, pull a touching end free (`session.free_touching_ends`), else anywhere on the cable."""
         from manipulation import plan_perturbation
 
+        if near_px is None and self.config.session.free_touching_ends:
+            pull = self._touching_end_pull(observation)
+            if pull is not None:
+                return self._run(pull, cancel)
         if near_px is None:
             near_px = self._any_cable_pixel(observation)
         return self._run(plan_perturbation(observation, self.backend.workspace, endpoint_px=near_px, rng=self.rng, robot_config=self.config.robot), cancel)
@@ -179,6 +184,21 @@ class CableManipulation:
         if isinstance(plan, PlanFailure):
             raise JobFailed(FailureKind.PLANNING, plan.reason, plan.message)
         return execute(plan, self.backend.robot, cancel)
+
+    def _touching_end_pull(self, observation: Observation):
+        """A plan pulling one of the look's touching ends (picked at random) free; None where no end can be pulled."""
+        from manipulation import PlanFailure, plan_touching_end_pull
+        from perception.endpoints import detect_touching_ends
+
+        ends = list(detect_touching_ends(observation.image))
+        for pick in self.rng.permutation(len(ends)):
+            end = ends[pick]
+            plan = plan_touching_end_pull(
+                observation, self.backend.workspace, end_px=end.xy, stem_direction=end.stem_direction, robot_config=self.config.robot
+            )
+            if not isinstance(plan, PlanFailure):
+                return plan
+        return None
 
     def _any_cable_pixel(self, observation: Observation):
         from perception.endpoints import cable_mask

@@ -13,7 +13,9 @@ config), split by whether the session succeeded:
   a first dilation and after a repeat: whether repeating a move that changed nothing pays.
 - looks with no usable endpoint, and what the image offered instead: an end that runs into
   another strand (`detect_endpoints(include_touching=True)`, off in sessions), and cable that
-  leaves the image.
+  leaves the image. Beside it, after the perturbation such a look led to, how often the next look
+  found an endpoint, split by where the perturbation took hold: anywhere on the cable, or at a
+  touching end it pulled free (`session.free_touching_ends`).
 """
 from __future__ import annotations
 
@@ -43,6 +45,8 @@ class Waste:
     no_endpoint_looks: int = 0
     touching_end: int = 0
     cable_at_border: int = 0
+    blind_perturbed: Counter = field(default_factory=Counter)  # aim -> perturbations after a look with no endpoint, a next look came
+    blind_found: Counter = field(default_factory=Counter)  # aim -> of them, the next look found an endpoint
 
     def add(self, other: "Waste") -> None:
         self.sessions += other.sessions
@@ -53,6 +57,8 @@ class Waste:
         self.no_endpoint_looks += other.no_endpoint_looks
         self.touching_end += other.touching_end
         self.cable_at_border += other.cable_at_border
+        self.blind_perturbed.update(other.blind_perturbed)
+        self.blind_found.update(other.blind_found)
 
 
 def session_waste(folder: Path) -> Waste:
@@ -63,6 +69,8 @@ def session_waste(folder: Path) -> Waste:
     waste = Waste(sessions=1)
     look, previous = None, None  # previous: (look, primitive) of the last executed move
     pending = None  # (look, primitive, repeat?) of a dilation whose next look has not come yet
+    blind = False  # the last look found no endpoint and no move came since
+    blind_aim = None  # where the perturbation after such a look took hold, until the next look's endpoints
     capture = 0
     for line in (folder / "events.jsonl").read_text().splitlines():
         event = json.loads(line)
@@ -71,13 +79,20 @@ def session_waste(folder: Path) -> Waste:
             look = None
         elif kind == "observation":
             capture = event["capture"]
-        elif kind == "endpoints" and not event["endpoints_px"]:
-            waste.no_endpoint_looks += 1
-            image = cv2.imread(str(folder / "observations" / f"{capture:03d}.png"), cv2.IMREAD_GRAYSCALE)
-            waste.touching_end += bool(detect_endpoints(image, include_touching=True))
-            mask = cable_mask(image)
-            b = BORDER_PX
-            waste.cable_at_border += bool(mask[:b].any() or mask[-b:].any() or mask[:, :b].any() or mask[:, -b:].any())
+        elif kind == "endpoints":
+            found = bool(event["endpoints_px"])
+            if blind_aim is not None:
+                waste.blind_perturbed[blind_aim] += 1
+                waste.blind_found[blind_aim] += found
+                blind_aim = None
+            blind = not found
+            if not found:
+                waste.no_endpoint_looks += 1
+                image = cv2.imread(str(folder / "observations" / f"{capture:03d}.png"), cv2.IMREAD_GRAYSCALE)
+                waste.touching_end += bool(detect_endpoints(image, include_touching=True))
+                mask = cable_mask(image)
+                b = BORDER_PX
+                waste.cable_at_border += bool(mask[:b].any() or mask[-b:].any() or mask[:, :b].any() or mask[:, -b:].any())
         elif kind == "state":
             topology = event["topology"]
             look = tree_look(event["trace_end"], event["crossings"], topology["status"], topology.get("genus"))
@@ -87,6 +102,9 @@ def session_waste(folder: Path) -> Waste:
                 pending = None
         elif kind == "action" and event["ok"]:
             primitive = event["primitive"]
+            if blind and primitive == "perturbation":
+                blind_aim = "touching end" if "touching_end_px" in (event.get("plan") or {}) else "anywhere"
+            blind = False
             waste.executed[primitive] += 1
             if primitive in DILATIONS and look is not None:
                 repeat = previous == (look, primitive)
@@ -122,8 +140,8 @@ def report(sessions: list[tuple[Path, str]]) -> str:
         key = (summary["scene"], system, bool(summary["untangled"] and summary["ground_truth_unknotted"]))
         groups.setdefault(key, Waste()).add(session_waste(folder))
     lines = [
-        "| tier | system | sessions | dilations executed | of them on an unchanged look | next look differed: first / repeat | looks with no usable endpoint | with an end touching a strand | with cable leaving the image |",
-        "| --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+        "| tier | system | sessions | dilations executed | of them on an unchanged look | next look differed: first / repeat | looks with no usable endpoint | with an end touching a strand | with cable leaving the image | after its perturbation the next look found an endpoint: anywhere / touching end |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     for (tier, system, succeeded), w in sorted(groups.items()):
         executed = sum(w.executed[p] for p in DILATIONS)
@@ -132,7 +150,8 @@ def report(sessions: list[tuple[Path, str]]) -> str:
         lines.append(
             f"| {tier} | {system} | {w.sessions} {'succeeded' if succeeded else 'did not succeed'} | {executed} | {repeats} ({parts}) | "
             f"{_share(w, False)} / {_share(w, True)} | "
-            f"{w.no_endpoint_looks} | {w.touching_end} | {w.cable_at_border} |"
+            f"{w.no_endpoint_looks} | {w.touching_end} | {w.cable_at_border} | "
+            f"{_found(w, 'anywhere')} / {_found(w, 'touching end')} |"
         )
     return "\n".join(lines)
 
@@ -141,6 +160,10 @@ def _share(w: Waste, repeat: bool) -> str:
     judged = sum(w.judged[(p, repeat)] for p in DILATIONS)
     changed = sum(w.changed[(p, repeat)] for p in DILATIONS)
     return f"{changed} of {judged}" if judged else "-"
+
+
+def _found(w: Waste, aim: str) -> str:
+    return f"{w.blind_found[aim]} of {w.blind_perturbed[aim]}" if w.blind_perturbed[aim] else "-"
 
 
 def main() -> None:

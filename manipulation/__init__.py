@@ -9,6 +9,7 @@ from manipulation.primitives import (
     plan_exposure,
     plan_perturbation,
     plan_pick_and_place,
+    plan_touching_end_pull,
 )
 from manipulation.validation import check_clearance, clearance_radius_m, validate
 
@@ -31,5 +32,6 @@ __all__ = [
     "plan_exposure",
     "plan_perturbation",
     "plan_pick_and_place",
+    "plan_touching_end_pull",
     "validate",
 ]

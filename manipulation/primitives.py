@@ -42,6 +42,7 @@ EXPOSURE_PULL_FRACTION = 0.8  # ... or this fraction of the way there, whichever
 LOW_LIFT_M = 0.03  # exposure and perturbation lift only this high: little cable hangs, slides and whips
 PERTURBATION_HALF_SIDE_M = 0.05  # the random offset is uniform in a 10 cm x 10 cm square
 PERTURBATION_DRAWS = 50  # offsets drawn before giving up on a square with no reachable point
+TOUCHING_END_PULL_M = 0.05  # an end pressed against another strand is pulled back along its own cable this far
 ENDPOINT_INSET_M = 0.02  # endpoint grasps close this far in from the tip, so the fingers catch cable
 PLACE_HEIGHT_M = 0.004  # the gripper opens at about the height of a lying cable's centre, so it is set down, not dropped
 CABLE_SEARCH_PX = 6.0  # a grasp pixel must have cable this close
@@ -252,13 +253,48 @@ def plan_perturbation(
             break
     else:
         return PlanFailure("unreachable", f"no offset in the 10 cm square around {_fmt(start, 3)} m is reachable by the {arm} arm")
+    return _low_shift(workspace, robot_config, arm, pick, offset, {})
+
+
+def plan_touching_end_pull(
+    observation: Observation, workspace: Workspace, *, end_px, stem_direction, robot_config: RobotConfig
+) -> Plan | PlanFailure:
+    """Pinch a cable just behind an end that runs into another strand, and pull it back along itself, off that strand.
+
+    `end_px` is where the end meets the other strand, `stem_direction` the (dx, dy) image direction
+    of its own cable from there (perception.endpoints.TouchingEnd). A look with no free end often
+    has one pressed against or tucked under another strand; a nudge in a random direction frees it
+    only by chance, this pull on purpose, so the next look can start a trace there.
+    """
+    end = np.asarray(end_px, dtype=float).reshape(-1)
+    direction = np.asarray(stem_direction, dtype=float).reshape(-1)
+    if end.shape != (2,) or not np.isfinite(end).all():
+        raise ValueError(f"end_px must be one pixel (x, y), got {end_px!r}")
+    if direction.shape != (2,) or not np.isfinite(direction).all() or np.linalg.norm(direction) < 1e-9:
+        raise ValueError(f"stem_direction must be a nonzero (dx, dy), got {stem_direction!r}")
+    direction /= np.linalg.norm(direction)
+    grasp_px = end + direction * ENDPOINT_INSET_M * workspace.px_per_m
+    pick = _grasp(observation, workspace, grasp_px, None)
+    if isinstance(pick, PlanFailure):
+        return pick
+    grasp_table, ahead_table = workspace.pixel_to_table(np.stack([grasp_px, grasp_px + direction]))[:, :2]
+    offset = TOUCHING_END_PULL_M * (ahead_table - grasp_table) / np.linalg.norm(ahead_table - grasp_table)
+    arm = _nearest_reaching_arm(workspace, [pick.position_m])
+    if not _allowed(workspace, _target(arm, np.asarray(pick.position_m[:2]) + offset, LOW_LIFT_M, pick.yaw_rad)):
+        return PlanFailure("unreachable", f"the {arm} arm cannot pull the end at {_fmt(end, 1)} px back along its cable")
+    return _low_shift(workspace, robot_config, arm, pick, offset, {"touching_end_px": (float(end[0]), float(end[1]))})
+
+
+def _low_shift(workspace: Workspace, robot_config: RobotConfig, arm: Arm, pick: GraspPose, offset_m: np.ndarray, parameters: dict) -> Plan | PlanFailure:
+    """A perturbation's steps: pinch, lift low, shift by `offset_m` over the table, put down."""
+    start = np.asarray(pick.position_m[:2])
     steps = (
         *_pick_steps(workspace, robot_config, [(arm, pick, GraspMode.PINCH)]),
         Waypoint((_target(arm, start, LOW_LIFT_M, pick.yaw_rad),), "lift"),
-        Waypoint((_target(arm, start + offset, LOW_LIFT_M, pick.yaw_rad),), "shift"),
-        *_put_down_steps(workspace, robot_config, [(arm, start + offset, pick.yaw_rad)]),
+        Waypoint((_target(arm, start + offset_m, LOW_LIFT_M, pick.yaw_rad),), "shift"),
+        *_put_down_steps(workspace, robot_config, [(arm, start + offset_m, pick.yaw_rad)]),
     )
-    parameters = {"arm": arm, "offset_m": (float(offset[0]), float(offset[1])), "grasp_m": pick.position_m}
+    parameters = {"arm": arm, "offset_m": (float(offset_m[0]), float(offset_m[1])), "grasp_m": pick.position_m, **parameters}
     return _checked(Plan("perturbation", steps, workspace, robot_config, parameters))
 
 

@@ -23,7 +23,7 @@ import numpy as np
 
 from perception.endpoints.mask import cable_mask
 from perception.endpoints.skeleton import NEIGHBOUR_COUNT, RING_OFFSETS, neighbour_codes, thin
-from perception.endpoints.tees import touching_ends
+from perception.endpoints.tees import TouchingEnd, touching_ends
 
 SPUR_PX = 14.0  # about 1.7 cable widths at the default 8 px: shorter dead-end twigs are thinning artefacts
 BORDER_PX = 12.0  # ends this close to the image border are exits from the view
@@ -56,14 +56,10 @@ def detect_endpoints(
     """
     if max_endpoints is not None and max_endpoints < 1:
         raise ValueError(f"max_endpoints must be >= 1 or None, got {max_endpoints}")
-    mask = cable_mask(image)
-    distance = cv2.distanceTransform(mask.astype(np.uint8), cv2.DIST_L2, 5)
-    skeleton = _pruned(thin(mask))
-    height, width = skeleton.shape
-    codes = neighbour_codes(skeleton)
+    mask, distance, skeleton, codes = _skeleton(image)
     found = []
     for row, col in _end_pixels(skeleton, codes):
-        if min(row, col, height - 1 - row, width - 1 - col) < BORDER_PX:
+        if not _inside((col, row), skeleton.shape):
             continue
         branch = _walk(skeleton, codes, row, col, FREE_RUN_PX)
         if not branch.reaches_junction and branch.length_px < SPUR_PX:
@@ -71,12 +67,35 @@ def detect_endpoints(
         x, y = _cap_centre(branch, mask, distance)
         found.append(Endpoint((x, y), min(1.0, branch.length_px / FREE_RUN_PX)))
     if include_touching:
-        found += [
-            Endpoint(xy, TOUCHING_SCORE)
-            for xy in touching_ends(skeleton, codes, distance)
-            if min(xy[0], xy[1], width - 1 - xy[0], height - 1 - xy[1]) >= BORDER_PX
-        ]
+        found += [Endpoint(end.xy, TOUCHING_SCORE) for end in _touching(skeleton, codes, distance)]
     return tuple(_deduplicated(found)[:max_endpoints])
+
+
+def detect_touching_ends(image: np.ndarray) -> tuple[TouchingEnd, ...]:
+    """The ends in `image` that run into another strand, each with the way its own cable leaves it.
+
+    Where a look finds no free end, these say where to pull a hidden one free.
+    """
+    _, distance, skeleton, codes = _skeleton(image)
+    return tuple(_touching(skeleton, codes, distance))
+
+
+def _skeleton(image: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The cable mask, its distance transform, its pruned skeleton and the skeleton's neighbour codes."""
+    mask = cable_mask(image)
+    distance = cv2.distanceTransform(mask.astype(np.uint8), cv2.DIST_L2, 5)
+    skeleton = _pruned(thin(mask))
+    return mask, distance, skeleton, neighbour_codes(skeleton)
+
+
+def _touching(skeleton: np.ndarray, codes: np.ndarray, distance: np.ndarray) -> list[TouchingEnd]:
+    return [end for end in touching_ends(skeleton, codes, distance) if _inside(end.xy, skeleton.shape)]
+
+
+def _inside(xy, shape_hw) -> bool:
+    """Not within BORDER_PX of the image's border, where the cable leaves the view."""
+    height, width = shape_hw
+    return min(xy[0], xy[1], width - 1 - xy[0], height - 1 - xy[1]) >= BORDER_PX
 
 
 def _pruned(skeleton: np.ndarray) -> np.ndarray:

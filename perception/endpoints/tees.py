@@ -12,6 +12,8 @@ into T shapes too; there the mask is two cables wide, so every branch must stay 
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import cv2
 import numpy as np
 
@@ -24,9 +26,15 @@ WIDTH_FACTOR = 1.35
 _DIRECTION_RING_PX = (6.0, 20.0)  # branch pixels this far from the junction give its direction
 
 
-def touching_ends(skeleton: np.ndarray, codes: np.ndarray, distance: np.ndarray) -> list[tuple[float, float]]:
-    """(x, y) of every T junction of a pruned skeleton (`codes`: its neighbour_codes; `distance`:
-    the cable mask's distance transform)."""
+@dataclass(frozen=True)
+class TouchingEnd:
+    xy: tuple[float, float]  # the junction: where the cable's end meets the other strand
+    stem_direction: tuple[float, float]  # unit (dx, dy) along the ending cable, away from the other strand
+
+
+def touching_ends(skeleton: np.ndarray, codes: np.ndarray, distance: np.ndarray) -> list[TouchingEnd]:
+    """Every T junction of a pruned skeleton (`codes`: its neighbour_codes; `distance`: the cable
+    mask's distance transform)."""
     junction = (skeleton & (NEIGHBOUR_COUNT[codes] >= 3)).astype(np.uint8)
     if not junction.any():
         return []
@@ -48,8 +56,9 @@ def touching_ends(skeleton: np.ndarray, codes: np.ndarray, distance: np.ndarray)
         if any(len(b) == 0 or distance[b[:, 1], b[:, 0]].max() > widest for b in branches):
             continue
         directions = [_direction(centre, b) for b in branches]
-        if all(d is not None for d in directions) and _is_tee(directions):
-            ends.append((float(centre[0]), float(centre[1])))
+        stem = _stem(directions) if all(d is not None for d in directions) else None
+        if stem is not None:
+            ends.append(TouchingEnd((float(centre[0]), float(centre[1])), (float(stem[0]), float(stem[1]))))
     return ends
 
 
@@ -79,7 +88,8 @@ def _direction(centre: np.ndarray, ring_pixels: np.ndarray) -> np.ndarray | None
     return mean / norm if norm > 1e-9 else None
 
 
-def _is_tee(directions: list[np.ndarray]) -> bool:
+def _stem(directions: list[np.ndarray]) -> np.ndarray | None:
+    """The direction of the T's stem, or None where the three branches make no T."""
     angles = {
         (a, b): np.degrees(np.arccos(np.clip(directions[a] @ directions[b], -1.0, 1.0)))
         for a in range(3)
@@ -87,4 +97,5 @@ def _is_tee(directions: list[np.ndarray]) -> bool:
     }
     (a, b), widest = max(angles.items(), key=lambda item: item[1])
     stem = 3 - a - b
-    return widest >= TEE_STRAIGHT_DEG and all(angles[tuple(sorted((stem, k)))] >= TEE_STEM_DEG for k in (a, b))
+    is_tee = widest >= TEE_STRAIGHT_DEG and all(angles[tuple(sorted((stem, k)))] >= TEE_STEM_DEG for k in (a, b))
+    return directions[stem] if is_tee else None

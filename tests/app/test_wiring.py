@@ -52,3 +52,27 @@ def test_a_repeated_partial_dilation_escalates_only_when_configured(monkeypatch,
         cable.dilate(None, state, True, repeats, threading.Event())
     assert seen["partial"] is True
     assert seen["partial_pull_m"] == pytest.approx(pull_m) and seen["wiggle"] is wiggle
+
+
+@pytest.mark.parametrize("free, pull_plans, expected", [(True, True, "pull"), (True, False, "anywhere"), (False, True, "anywhere")])
+def test_a_look_with_no_endpoint_pulls_a_touching_end_free_only_when_configured(monkeypatch, free, pull_plans, expected):
+    import manipulation
+    import perception.endpoints
+    from manipulation import PlanFailure
+    from perception.endpoints import TouchingEnd
+
+    end = TouchingEnd((50.0, 60.0), (0.0, 1.0))
+    monkeypatch.setattr(perception.endpoints, "detect_touching_ends", lambda image: (end,))
+    pulled = []
+    monkeypatch.setattr(
+        manipulation,
+        "plan_touching_end_pull",
+        lambda observation, workspace, **kwargs: pulled.append(kwargs) or ("pull" if pull_plans else PlanFailure("unreachable", "stub")),
+    )
+    monkeypatch.setattr(manipulation, "plan_perturbation", lambda observation, workspace, **kwargs: "anywhere")
+    config = load_config(overrides={"session": {"free_touching_ends": free}})
+    cable = CableManipulation(config, backend=SimpleNamespace(workspace=None), rng=np.random.default_rng(0), requirements=None)
+    monkeypatch.setattr(cable, "_any_cable_pixel", lambda observation: (1.0, 2.0))
+    monkeypatch.setattr(cable, "_run", lambda plan, cancel: plan)
+    assert cable.perturb(SimpleNamespace(image=None), None, threading.Event()) == expected
+    assert [(p["end_px"], p["stem_direction"]) for p in pulled] == ([(end.xy, end.stem_direction)] if free else [])

@@ -56,3 +56,18 @@ def test_a_session_is_named_by_its_settings_and_one_from_before_a_setting_counts
     assert system_of({"perception": learned, "session": {}}) == "ours"
     assert system_of({"perception": learned, "session": {"escalate_repeated_dilations": True}}) == "ours_escalating"
     assert system_of({"perception": {**learned, "tracer": "analytic"}, "session": {}}) == "other"
+
+
+def test_whether_the_look_after_a_blind_perturbation_found_an_endpoint_is_counted_by_its_aim(tmp_path):
+    folder = _record(tmp_path / "s", [(None, None)] * 4, blank_look=True)  # the observations
+    pulled = {"type": "action", "primitive": "perturbation", "ok": True, "plan": {"touching_end_px": [5.0, 5.0]}}
+    anywhere = {"type": "action", "primitive": "perturbation", "ok": True, "plan": {}}
+    looks = [([], pulled), ([[20.0, 50.0]], anywhere), ([], anywhere), ([], None)]
+    events = []
+    for capture, (endpoints, move) in enumerate(looks, start=1):
+        events += [{"type": "cycle"}, {"type": "observation", "capture": capture}, {"type": "endpoints", "endpoints_px": endpoints}]
+        events += [move] if move else []
+    (folder / "events.jsonl").write_text("".join(json.dumps(e) + "\n" for e in events))
+    waste = session_waste(folder)
+    assert (waste.blind_found["touching end"], waste.blind_perturbed["touching end"]) == (1, 1)
+    assert (waste.blind_found["anywhere"], waste.blind_perturbed["anywhere"]) == (0, 1)  # the move after a look that found one is not blind

@@ -17,6 +17,7 @@ from manipulation import (
     plan_exposure,
     plan_perturbation,
     plan_pick_and_place,
+    plan_touching_end_pull,
     validate,
 )
 from manipulation.primitives import MAX_DILATION_M, MAX_GRASP_SLIDE_M, escalated_partial_pull_m, PARTIAL_DILATION_M, PERTURBATION_HALF_SIDE_M
@@ -234,6 +235,24 @@ def test_perturbation_offset_stays_in_the_ten_cm_square(workspace, config, obser
     again = plan_perturbation(observation, workspace, endpoint_px=tip_px, rng=np.random.default_rng(7), robot_config=config.robot)
     assert again.parameters["offset_m"] == tuple(offsets[7])
     assert 0.01 < np.linalg.norm(np.array(again.parameters["grasp_m"][:2]) - (0.1, 0.0)) < 0.03  # grasped inset from the tip
+
+
+def test_an_end_against_another_strand_is_pulled_back_along_its_own_cable(workspace, config, observe, straight_cable):
+    from perception.endpoints import detect_touching_ends
+
+    through = straight_cable((-0.3, 0.0), (0.2, 0.0), 0.004)
+    stem = straight_cable((-0.05, -0.25), (-0.05, -0.008), 0.004)  # its end lies against the other strand
+    observation = observe([through, stem])
+    ends = detect_touching_ends(observation.image)
+    assert len(ends) == 1 and np.linalg.norm(ends[0].xy - _px(workspace, (-0.05, 0.0))) < 10.0
+    plan = plan_touching_end_pull(observation, workspace, end_px=ends[0].xy, stem_direction=ends[0].stem_direction, robot_config=config.robot)
+    assert isinstance(plan, Plan), plan
+    grasp_xy = np.array(plan.parameters["grasp_m"][:2])
+    assert abs(grasp_xy[0] + 0.05) < 0.005 and -0.035 < grasp_xy[1] < -0.01  # on its own cable, just behind the end
+    np.testing.assert_allclose(plan.parameters["offset_m"], (0.0, -0.05), atol=0.005)  # straight away from the strand
+    np.testing.assert_allclose(_target(plan, "shift", plan.parameters["arm"])[:2], grasp_xy + plan.parameters["offset_m"], atol=1e-9)
+    with pytest.raises(ValueError, match="stem_direction"):
+        plan_touching_end_pull(observation, workspace, end_px=ends[0].xy, stem_direction=(0.0, 0.0), robot_config=config.robot)
 
 
 def test_endpoint_separation_spreads_the_ends_inside_the_view(workspace, config, observe, straight_cable):

@@ -19,7 +19,9 @@ from manipulation import (
     plan_exposure,
     plan_perturbation,
     plan_pick_and_place,
+    plan_touching_end_pull,
 )
+from perception.endpoints import detect_endpoints, detect_touching_ends
 
 SETTLE_S = 0.3
 
@@ -155,3 +157,24 @@ def test_pick_and_place_puts_the_grasped_point_at_the_place(sim_config):
     assert execute(plan, sim.robot).ok
     sim.world.settle(SETTLE_S)
     assert np.linalg.norm(sim.world.cable_points_m(0)[30, :2] - place_m) < 0.03
+
+
+@pytest.mark.slow
+def test_an_end_pulled_off_the_strand_it_lies_against_is_found_by_the_next_look(sim_config):
+    radius_m = sim_config.cable.radius_m
+    lines = [_line((-0.4, 0.0), (0.3, 0.0)), _line((-0.05, -0.5), (-0.05, -0.009))]  # the second one's end touches the first
+    world = SimWorld.from_polylines(sim_config, [np.column_stack([xy, np.full(len(xy), radius_m)]) for xy in lines])
+    world.settle(SETTLE_S)
+    sim = make_sim_backend(sim_config, world)
+    observation = sim.camera.capture()
+
+    def near_the_end(xy) -> bool:
+        return np.linalg.norm(np.subtract(xy, _px(sim, sim.world.cable_points_m(1)[-1])[0])) < 15.0
+
+    assert not any(near_the_end(e.xy) for e in detect_endpoints(observation.image))
+    (end,) = [e for e in detect_touching_ends(observation.image) if near_the_end(e.xy)]
+    plan = plan_touching_end_pull(observation, sim.workspace, end_px=end.xy, stem_direction=end.stem_direction, robot_config=sim_config.robot)
+    assert isinstance(plan, Plan), plan
+    assert execute(plan, sim.robot).ok
+    sim.world.settle(SETTLE_S)
+    assert any(near_the_end(e.xy) for e in detect_endpoints(sim.camera.capture().image))

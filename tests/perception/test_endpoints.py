@@ -6,7 +6,7 @@ import pytest
 
 from config import load_config
 from hardware.sim.rendering import CableDrawing, render_cables
-from perception.endpoints import cable_mask, detect_endpoints
+from perception.endpoints import cable_mask, detect_endpoints, detect_touching_ends
 from perception.endpoints.detect import TOUCHING_SCORE
 from perception.endpoints.skeleton import NEIGHBOUR_COUNT, neighbour_codes, thin
 
@@ -81,6 +81,9 @@ def test_an_end_touching_another_strand_is_a_touching_end(tucked_under):
     touching = [e for e in found if np.hypot(e.xy[0] - stem[-1, 0], e.xy[1] - stem[-1, 1]) <= 10.0]
     assert touching[0].score == TOUCHING_SCORE < min(e.score for e in found if e not in touching)
     assert _matches(detect_endpoints(image), [through[0], through[-1], stem[0]])
+    (end,) = detect_touching_ends(image)
+    assert np.hypot(end.xy[0] - stem[-1, 0], end.xy[1] - stem[-1, 1]) <= 10.0
+    np.testing.assert_allclose(end.stem_direction, (0.0, 1.0), atol=0.1)  # along its own cable, away from the other strand
 
 
 def test_strands_pressed_side_by_side_are_not_touching_ends():
