@@ -1,6 +1,7 @@
 """Connecting the behaviours' service protocols to the real perception, manipulation and hardware."""
 from __future__ import annotations
 
+import itertools
 import threading
 
 import numpy as np
@@ -93,13 +94,13 @@ class CableManipulation:
         self.config, self.backend, self.rng, self.requirements = config, backend, rng, requirements
 
     def perturb(self, observation: Observation, near_px, cancel: threading.Event):
-        """Near `near_px`; with none, pull a touching end free (`session.free_touching_ends`), else anywhere on the cable."""
+        """Near `near_px`; with none, seek a hidden end first (`session.seek_hidden_endpoints`), else anywhere on the cable."""
         from manipulation import plan_perturbation
 
-        if near_px is None and self.config.session.free_touching_ends:
-            pull = self._touching_end_pull(observation)
-            if pull is not None:
-                return self._run(pull, cancel)
+        if near_px is None and self.config.session.seek_hidden_endpoints:
+            seeking = self._endpoint_seeking_move(observation)
+            if seeking is not None:
+                return self._run(seeking, cancel)
         if near_px is None:
             near_px = self._any_cable_pixel(observation)
         return self._run(plan_perturbation(observation, self.backend.workspace, endpoint_px=near_px, rng=self.rng, robot_config=self.config.robot), cancel)
@@ -185,20 +186,25 @@ class CableManipulation:
             raise JobFailed(FailureKind.PLANNING, plan.reason, plan.message)
         return execute(plan, self.backend.robot, cancel)
 
-    def _touching_end_pull(self, observation: Observation):
-        """A plan pulling one of the look's touching ends (picked at random) free; None where no end can be pulled."""
-        from manipulation import PlanFailure, plan_touching_end_pull
-        from perception.endpoints import detect_touching_ends
+    def _endpoint_seeking_move(self, observation: Observation):
+        """A plan that brings a hidden end into view, or None where the look offers none the arms can make.
 
-        ends = list(detect_touching_ends(observation.image))
-        for pick in self.rng.permutation(len(ends)):
-            end = ends[pick]
-            plan = plan_touching_end_pull(
-                observation, self.backend.workspace, end_px=end.xy, stem_direction=end.stem_direction, robot_config=self.config.robot
-            )
-            if not isinstance(plan, PlanFailure):
-                return plan
-        return None
+        Cable leaving the view is dragged back in (an exposure move): an end lies out there. Else an
+        end that runs into another strand (picked at random) is pulled back along its cable, off it.
+        """
+        from manipulation import PlanFailure, plan_exposure, plan_touching_end_pull
+        from perception.endpoints import detect_cable_exits, detect_touching_ends
+
+        workspace, robot = self.backend.workspace, self.config.robot
+        ends = detect_touching_ends(observation.image)
+        plans = itertools.chain(
+            (plan_exposure(observation, workspace, exit_px=xy, robot_config=robot) for xy in detect_cable_exits(observation.image)),
+            (
+                plan_touching_end_pull(observation, workspace, end_px=ends[i].xy, stem_direction=ends[i].stem_direction, robot_config=robot)
+                for i in self.rng.permutation(len(ends))
+            ),
+        )
+        return next((plan for plan in plans if not isinstance(plan, PlanFailure)), None)
 
     def _any_cable_pixel(self, observation: Observation):
         from perception.endpoints import cable_mask

@@ -13,9 +13,10 @@ config), split by whether the session succeeded:
   a first dilation and after a repeat: whether repeating a move that changed nothing pays.
 - looks with no usable endpoint, and what the image offered instead: an end that runs into
   another strand (`detect_endpoints(include_touching=True)`, off in sessions), and cable that
-  leaves the image. Beside it, after the perturbation such a look led to, how often the next look
-  found an endpoint, split by where the perturbation took hold: anywhere on the cable, or at a
-  touching end it pulled free (`session.free_touching_ends`).
+  leaves the image. Beside it, after the move such a look led to, how often the next look found an
+  endpoint, split by the move (read from its plan's parameters): a perturbation anywhere on the
+  cable, or, with `session.seek_hidden_endpoints`, cable dragged back into view (an exposure's
+  `pull_m`) or a touching end pulled free (`touching_end_px`).
 """
 from __future__ import annotations
 
@@ -103,7 +104,8 @@ def session_waste(folder: Path) -> Waste:
         elif kind == "action" and event["ok"]:
             primitive = event["primitive"]
             if blind and primitive == "perturbation":
-                blind_aim = "touching end" if "touching_end_px" in (event.get("plan") or {}) else "anywhere"
+                plan = event.get("plan") or {}
+                blind_aim = "touching end" if "touching_end_px" in plan else "dragged in" if "pull_m" in plan else "anywhere"
             blind = False
             waste.executed[primitive] += 1
             if primitive in DILATIONS and look is not None:
@@ -140,7 +142,7 @@ def report(sessions: list[tuple[Path, str]]) -> str:
         key = (summary["scene"], system, bool(summary["untangled"] and summary["ground_truth_unknotted"]))
         groups.setdefault(key, Waste()).add(session_waste(folder))
     lines = [
-        "| tier | system | sessions | dilations executed | of them on an unchanged look | next look differed: first / repeat | looks with no usable endpoint | with an end touching a strand | with cable leaving the image | after its perturbation the next look found an endpoint: anywhere / touching end |",
+        "| tier | system | sessions | dilations executed | of them on an unchanged look | next look differed: first / repeat | looks with no usable endpoint | with an end touching a strand | with cable leaving the image | after its move the next look found an endpoint: nudged anywhere / dragged into view / touching end pulled |",
         "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     for (tier, system, succeeded), w in sorted(groups.items()):
@@ -151,7 +153,7 @@ def report(sessions: list[tuple[Path, str]]) -> str:
             f"| {tier} | {system} | {w.sessions} {'succeeded' if succeeded else 'did not succeed'} | {executed} | {repeats} ({parts}) | "
             f"{_share(w, False)} / {_share(w, True)} | "
             f"{w.no_endpoint_looks} | {w.touching_end} | {w.cable_at_border} | "
-            f"{_found(w, 'anywhere')} / {_found(w, 'touching end')} |"
+            f"{_found(w, 'anywhere')} / {_found(w, 'dragged in')} / {_found(w, 'touching end')} |"
         )
     return "\n".join(lines)
 

@@ -46,25 +46,25 @@ FIRST_SEED = 2000
 OURS_PERCEPTION = {"tracer": "learned", "knot_rule": "invariants", "retry_from_other_end": True, "verify_whole_trace": True}
 SYSTEMS = {  # name: (config overrides, what the report says it is)
     "ours": (
-        {"perception": OURS_PERCEPTION, "session": {"escalate_repeated_dilations": False, "free_touching_ends": False}},
+        {"perception": OURS_PERCEPTION, "session": {"escalate_repeated_dilations": False, "seek_hidden_endpoints": False}},
         "learned tracer, knot decisions from invariants, a retraced or incomplete trace traced again from the other end, untangled only on a whole trace; no escalation (the default until the escalation was measured on D1-D3)",
     ),
     "ours_escalating": (
-        {"perception": OURS_PERCEPTION, "session": {"escalate_repeated_dilations": True, "free_touching_ends": False}},
+        {"perception": OURS_PERCEPTION, "session": {"escalate_repeated_dilations": True, "seek_hidden_endpoints": False}},
         "the default: ours, and a dilation planned from the same look as the one before wiggles (a partial one also pulls twice as far per repeat)",
     ),
-    "ours_freeing": (
-        {"perception": OURS_PERCEPTION, "session": {"escalate_repeated_dilations": True, "free_touching_ends": True}},
-        "ours_escalating, and a look with no free endpoint pulls an end that runs into another strand back along its own cable (else nudges the cable anywhere, as before)",
+    "ours_seeking": (
+        {"perception": OURS_PERCEPTION, "session": {"escalate_repeated_dilations": True, "seek_hidden_endpoints": True}},
+        "ours_escalating, and a look with no free endpoint seeks a hidden one: drags cable that leaves the view back in, else pulls an end that runs into another strand back along its own cable, else nudges the cable anywhere (as before)",
     ),
     "ours_one_end": (
-        {"perception": {**OURS_PERCEPTION, "retry_from_other_end": False}, "session": {"escalate_repeated_dilations": False, "free_touching_ends": False}},
+        {"perception": {**OURS_PERCEPTION, "retry_from_other_end": False}, "session": {"escalate_repeated_dilations": False, "seek_hidden_endpoints": False}},
         "ours without tracing again from the other end (one trace per look, as the paper)",
     ),
     "baseline": (
         {
             "perception": {"tracer": "analytic", "knot_rule": "heuristic", "retry_from_other_end": False, "verify_whole_trace": False},
-            "session": {"escalate_repeated_dilations": False, "free_touching_ends": False},
+            "session": {"escalate_repeated_dilations": False, "seek_hidden_endpoints": False},
         },
         "analytic tracer, the paper's heuristic knot rule, one trace per look, untangled on any trace that reaches an end",
     ),

@@ -55,7 +55,7 @@ session:
   max_cycles: 200        # a guard against cycling without acting; at 60, 15-minute sessions ran out of cycles first
   stalled_moves_before_perturbing: 2   # moves in a row that left the cable as it was (refused, grasp missed) before the untangling tree perturbs instead
   escalate_repeated_dilations: true    # a dilation planned from the same look as the last one wiggles, and a partial one pulls twice as far per repeat (not in the paper; BENCHMARKS.md: ours_escalating)
-  free_touching_ends: false            # a look with no free endpoint pulls an end that runs into another strand back along its cable, instead of nudging the cable anywhere (not in the paper; BENCHMARKS.md: ours_freeing)
+  seek_hidden_endpoints: false         # a look with no free endpoint drags cable that leaves the view back in, else pulls an end that runs into another strand back along its cable, before nudging the cable anywhere (not in the paper; BENCHMARKS.md: ours_seeking)
   snapshots: changes
   out_dir: runs
 yumi:                    # the real workcell; unused in simulation

@@ -94,7 +94,7 @@ class SessionConfig:
     max_cycles: int = bounded(1, 1000)
     stalled_moves_before_perturbing: int = bounded(1, 100)
     escalate_repeated_dilations: bool
-    free_touching_ends: bool
+    seek_hidden_endpoints: bool
     snapshots: str = choice("every", "changes", "none")
     out_dir: str
 

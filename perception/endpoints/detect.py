@@ -27,6 +27,7 @@ from perception.endpoints.tees import TouchingEnd, touching_ends
 
 SPUR_PX = 14.0  # about 1.7 cable widths at the default 8 px: shorter dead-end twigs are thinning artefacts
 BORDER_PX = 12.0  # ends this close to the image border are exits from the view
+EXIT_INSET_PX = 25.0  # an exit is reported this far along the cable from the border, where a gripper can hold it
 DEDUPLICATE_PX = 15.0  # two ends this close are one end
 FREE_RUN_PX = 60.0  # a free run this long before the first junction scores 1
 TOUCHING_SCORE = 0.2
@@ -78,6 +79,20 @@ def detect_touching_ends(image: np.ndarray) -> tuple[TouchingEnd, ...]:
     """
     _, distance, skeleton, codes = _skeleton(image)
     return tuple(_touching(skeleton, codes, distance))
+
+
+def detect_cable_exits(image: np.ndarray) -> tuple[tuple[float, float], ...]:
+    """(x, y) on each strand that leaves the view, EXIT_INSET_PX in from the border along it.
+
+    Cable that leaves the view leads to an end out of sight; dragging it back in shows that end.
+    """
+    _, _, skeleton, codes = _skeleton(image)
+    exits = []
+    for row, col in _end_pixels(skeleton, codes):
+        if not _inside((col, row), skeleton.shape):
+            r, c = _walk(skeleton, codes, row, col, EXIT_INSET_PX).pixels[-1]
+            exits.append((float(c), float(r)))
+    return tuple(exits)
 
 
 def _skeleton(image: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:

@@ -54,25 +54,34 @@ def test_a_repeated_partial_dilation_escalates_only_when_configured(monkeypatch,
     assert seen["partial_pull_m"] == pytest.approx(pull_m) and seen["wiggle"] is wiggle
 
 
-@pytest.mark.parametrize("free, pull_plans, expected", [(True, True, "pull"), (True, False, "anywhere"), (False, True, "anywhere")])
-def test_a_look_with_no_endpoint_pulls_a_touching_end_free_only_when_configured(monkeypatch, free, pull_plans, expected):
+@pytest.mark.parametrize(
+    "seek, exposure_plans, pull_plans, expected",
+    [(True, True, True, "exposure"), (True, False, True, "pull"), (True, False, False, "anywhere"), (False, True, True, "anywhere")],
+)
+def test_a_look_with_no_endpoint_seeks_a_hidden_end_only_when_configured(monkeypatch, seek, exposure_plans, pull_plans, expected):
     import manipulation
     import perception.endpoints
     from manipulation import PlanFailure
     from perception.endpoints import TouchingEnd
 
     end = TouchingEnd((50.0, 60.0), (0.0, 1.0))
+    monkeypatch.setattr(perception.endpoints, "detect_cable_exits", lambda image: ((3.0, 25.0),))
     monkeypatch.setattr(perception.endpoints, "detect_touching_ends", lambda image: (end,))
-    pulled = []
-    monkeypatch.setattr(
-        manipulation,
-        "plan_touching_end_pull",
-        lambda observation, workspace, **kwargs: pulled.append(kwargs) or ("pull" if pull_plans else PlanFailure("unreachable", "stub")),
-    )
+    asked = []
+
+    def planner(name, plans):
+        return lambda observation, workspace, **kwargs: asked.append((name, kwargs)) or (name if plans else PlanFailure("unreachable", "stub"))
+
+    monkeypatch.setattr(manipulation, "plan_exposure", planner("exposure", exposure_plans))
+    monkeypatch.setattr(manipulation, "plan_touching_end_pull", planner("pull", pull_plans))
     monkeypatch.setattr(manipulation, "plan_perturbation", lambda observation, workspace, **kwargs: "anywhere")
-    config = load_config(overrides={"session": {"free_touching_ends": free}})
+    config = load_config(overrides={"session": {"seek_hidden_endpoints": seek}})
     cable = CableManipulation(config, backend=SimpleNamespace(workspace=None), rng=np.random.default_rng(0), requirements=None)
     monkeypatch.setattr(cable, "_any_cable_pixel", lambda observation: (1.0, 2.0))
     monkeypatch.setattr(cable, "_run", lambda plan, cancel: plan)
     assert cable.perturb(SimpleNamespace(image=None), None, threading.Event()) == expected
-    assert [(p["end_px"], p["stem_direction"]) for p in pulled] == ([(end.xy, end.stem_direction)] if free else [])
+    if seek:
+        assert asked[0] == ("exposure", {"exit_px": (3.0, 25.0), "robot_config": config.robot})
+    if seek and not exposure_plans:
+        assert asked[1] == ("pull", {"end_px": end.xy, "stem_direction": end.stem_direction, "robot_config": config.robot})
+    assert seek or asked == []

@@ -6,7 +6,7 @@ import pytest
 
 from config import load_config
 from hardware.sim.rendering import CableDrawing, render_cables
-from perception.endpoints import cable_mask, detect_endpoints, detect_touching_ends
+from perception.endpoints import cable_mask, detect_cable_exits, detect_endpoints, detect_touching_ends
 from perception.endpoints.detect import TOUCHING_SCORE
 from perception.endpoints.skeleton import NEIGHBOUR_COUNT, neighbour_codes, thin
 
@@ -97,8 +97,11 @@ def test_strands_pressed_side_by_side_are_not_touching_ends():
 def test_where_the_cable_leaves_the_image_is_not_an_end():
     t = np.linspace(0.0, 1.0, 100)
     exiting = np.column_stack([300 + 900 * t, 300 + 100 * t])
-    found = detect_endpoints(_render([(exiting, RADIUS_PX)]))
-    assert _matches(found, [exiting[0]])
+    image = _render([(exiting, RADIUS_PX)])
+    assert _matches(detect_endpoints(image), [exiting[0]])
+    (exit_xy,) = detect_cable_exits(image)  # where it leaves, held a gripper's width inside the view
+    on_cable_y = 300 + 100 * (exit_xy[0] - 300) / 900
+    assert 1031 - 40 < exit_xy[0] < 1031 - 15 and abs(exit_xy[1] - on_cable_y) < 3.0
 
 
 def test_max_endpoints_keeps_the_best_scored():
