@@ -22,6 +22,8 @@ SECTIONS = [
     ("Untangling sessions on one machine: ours beside ours_escalating", "untangling_machine_check.md"),
     ("Untangling sessions: where the moves went", "session_waste.md"),
     ("Untangling sessions: where the moves went, with repeated dilations escalated", "session_waste_escalating.md"),
+    ("Untangling sessions: seeking a hidden end (ours_seeking beside the default)", "untangling_seeking_check.md"),
+    ("Untangling sessions: where the moves went, seeking a hidden end", "session_waste_seeking.md"),
 ]
 INTRO = """# Benchmarks
 
