@@ -266,10 +266,8 @@ def plan_touching_end_pull(
     has one pressed against or tucked under another strand; a nudge in a random direction frees it
     only by chance, this pull on purpose, so the next look can start a trace there.
     """
-    end = np.asarray(end_px, dtype=float).reshape(-1)
+    end = _one_pixel(end_px, "end_px")
     direction = np.asarray(stem_direction, dtype=float).reshape(-1)
-    if end.shape != (2,) or not np.isfinite(end).all():
-        raise ValueError(f"end_px must be one pixel (x, y), got {end_px!r}")
     if direction.shape != (2,) or not np.isfinite(direction).all() or np.linalg.norm(direction) < 1e-9:
         raise ValueError(f"stem_direction must be a nonzero (dx, dy), got {stem_direction!r}")
     direction /= np.linalg.norm(direction)
@@ -381,11 +379,16 @@ def _reachable_exit(workspace: Workspace, trace: np.ndarray, exit_px) -> np.ndar
     return trace[reached[-1]]
 
 
+def _one_pixel(xy_px, name: str) -> np.ndarray:
+    xy = np.asarray(xy_px, dtype=float).reshape(-1)
+    if xy.shape != (2,) or not np.isfinite(xy).all():
+        raise ValueError(f"{name} must be one pixel (x, y), got {xy_px!r}")
+    return xy
+
+
 def _endpoint_grasp(observation: Observation, workspace: Workspace, tip_px: np.ndarray) -> GraspPose | PlanFailure:
     """Grasp `ENDPOINT_INSET_M` in from a cable tip, on the cable (the tip itself slips out of the fingers)."""
-    tip = np.asarray(tip_px, dtype=float).reshape(-1)
-    if tip.shape != (2,) or not np.isfinite(tip).all():
-        raise ValueError(f"an endpoint must be one pixel (x, y), got {tip_px!r}")
+    tip = _one_pixel(tip_px, "an endpoint")
     if not workspace.in_image(tip)[0]:
         return PlanFailure("outside_workspace", f"endpoint {_fmt(tip, 1)} is outside the image")
     mask = cable_mask(observation, workspace)
