@@ -134,13 +134,18 @@ class CableManipulation:
         return self._run(plan, cancel)
 
     def dilate(self, observation: Observation, state, partial: bool, repeats: int, cancel: threading.Event):
-        """With `session.escalate_repeated_dilations`, a repeat wiggles, and a partial one pulls farther."""
+        """With `session.escalate_repeated_dilations`, a repeat wiggles, and a partial one pulls farther;
+        with `session.partial_dilation_near_knot`, a partial one grasps next to the knot."""
         from manipulation import escalated_partial_pull_m, plan_cage_pinch_dilation
         from perception.endpoints import cable_mask
-        from perception.state.grasp_points import retrace_grasp_points
+        from perception.state.grasp_points import near_knot_grasp_points, retrace_grasp_points
 
         if state.grasp is not None:
             pinch_px, cage_px = state.grasp.pinch_px, state.grasp.cage_px
+            if partial and self.config.session.partial_dilation_near_knot:
+                near = near_knot_grasp_points(state, cable_mask(observation.image), requirements=self.requirements)
+                if near is not None:
+                    pinch_px, cage_px = near.pinch_px, near.cage_px
         elif not partial:
             raise JobFailed(FailureKind.PRECONDITION, "no_grasp_points", "a knot was found but no graspable cage-pinch points")
         else:

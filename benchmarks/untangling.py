@@ -46,25 +46,29 @@ FIRST_SEED = 2000
 OURS_PERCEPTION = {"tracer": "learned", "knot_rule": "invariants", "retry_from_other_end": True, "verify_whole_trace": True}
 SYSTEMS = {  # name: (config overrides, what the report says it is)
     "ours": (
-        {"perception": OURS_PERCEPTION, "session": {"escalate_repeated_dilations": False, "seek_hidden_endpoints": False}},
+        {"perception": OURS_PERCEPTION, "session": {"escalate_repeated_dilations": False, "seek_hidden_endpoints": False, "partial_dilation_near_knot": False}},
         "learned tracer, knot decisions from invariants, a retraced or incomplete trace traced again from the other end, untangled only on a whole trace; no escalation (the default until the escalation was measured on D1-D3)",
     ),
     "ours_escalating": (
-        {"perception": OURS_PERCEPTION, "session": {"escalate_repeated_dilations": True, "seek_hidden_endpoints": False}},
+        {"perception": OURS_PERCEPTION, "session": {"escalate_repeated_dilations": True, "seek_hidden_endpoints": False, "partial_dilation_near_knot": False}},
         "the default: ours, and a dilation planned from the same look as the one before wiggles (a partial one also pulls twice as far per repeat)",
     ),
     "ours_seeking": (
-        {"perception": OURS_PERCEPTION, "session": {"escalate_repeated_dilations": True, "seek_hidden_endpoints": True}},
+        {"perception": OURS_PERCEPTION, "session": {"escalate_repeated_dilations": True, "seek_hidden_endpoints": True, "partial_dilation_near_knot": False}},
         "ours_escalating, and a look with no free endpoint seeks a hidden one: drags cable that leaves the view back in, else pulls an end that runs into another strand back along its own cable, else nudges the cable anywhere (as before)",
     ),
+    "ours_near_partial": (
+        {"perception": OURS_PERCEPTION, "session": {"escalate_repeated_dilations": True, "seek_hidden_endpoints": True, "partial_dilation_near_knot": True}},
+        "ours_seeking, and a partial dilation grasps within two gripper separations of the knot, not at the most graspable point of the whole stretch (which can lie out on a free loop)",
+    ),
     "ours_one_end": (
-        {"perception": {**OURS_PERCEPTION, "retry_from_other_end": False}, "session": {"escalate_repeated_dilations": False, "seek_hidden_endpoints": False}},
+        {"perception": {**OURS_PERCEPTION, "retry_from_other_end": False}, "session": {"escalate_repeated_dilations": False, "seek_hidden_endpoints": False, "partial_dilation_near_knot": False}},
         "ours without tracing again from the other end (one trace per look, as the paper)",
     ),
     "baseline": (
         {
             "perception": {"tracer": "analytic", "knot_rule": "heuristic", "retry_from_other_end": False, "verify_whole_trace": False},
-            "session": {"escalate_repeated_dilations": False, "seek_hidden_endpoints": False},
+            "session": {"escalate_repeated_dilations": False, "seek_hidden_endpoints": False, "partial_dilation_near_knot": False},
         },
         "analytic tracer, the paper's heuristic knot rule, one trace per look, untangled on any trace that reaches an end",
     ),

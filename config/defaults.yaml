@@ -56,6 +56,7 @@ session:
   stalled_moves_before_perturbing: 2   # moves in a row that left the cable as it was (refused, grasp missed) before the untangling tree perturbs instead
   escalate_repeated_dilations: true    # a dilation planned from the same look as the last one wiggles, and a partial one pulls twice as far per repeat (not in the paper; BENCHMARKS.md: ours_escalating)
   seek_hidden_endpoints: false         # a look with no free endpoint drags cable that leaves the view back in, else pulls an end that runs into another strand back along its cable, before nudging the cable anywhere (not in the paper; BENCHMARKS.md: ours_seeking)
+  partial_dilation_near_knot: false    # a partial dilation (after a retrace) grasps within two gripper separations of the knot, not at the most graspable point of the whole stretch, which can lie out on a free loop (not in the paper; BENCHMARKS.md: ours_near_partial)
   snapshots: changes
   out_dir: runs
 yumi:                    # the real workcell; unused in simulation

@@ -95,6 +95,7 @@ class SessionConfig:
     stalled_moves_before_perturbing: int = bounded(1, 100)
     escalate_repeated_dilations: bool
     seek_hidden_endpoints: bool
+    partial_dilation_near_knot: bool
     snapshots: str = choice("every", "changes", "none")
     out_dir: str
 

@@ -29,7 +29,7 @@ import cv2
 import numpy as np
 
 from hardware.workspace import Workspace
-from perception.state.cable_state import Crossing, GraspPoints
+from perception.state.cable_state import CableState, Crossing, GraspPoints
 from perception.endpoints.mask import cable_width_px
 from perception.state.footprint import foreign_pixels
 from perception.topology import KnotSpan
@@ -137,10 +137,13 @@ def grasp_points(
     depth_m: np.ndarray | None = None,
     workspace: Workspace | None = None,
     requirements: GraspRequirements = PAPER_REQUIREMENTS,
+    stretch_px: float | None = None,
 ) -> GraspPoints | None:
     """Pinch and cage points for `knot` (its start/end index `crossings`), or None if the trace has no room.
 
     `kept`: indices of the crossings left after cancellation (default: all); `mask` the cable mask.
+    `stretch_px`: search each stretch only this far along the trace from where it starts (None:
+    all of it, as the paper), so both points stay next to the knot.
     """
     points = np.asarray(points_xy, np.float64)
     if not 0 <= knot.start < knot.end < len(crossings):
@@ -155,17 +158,22 @@ def grasp_points(
     first_under_inside = next((k for k in unders if knot.start < k < knot.end), knot.end)
     total_arc = float(candidates.trace_arc[-1])
     on_cable = candidates.on_cable
+
+    def stretch(first_arc: float, last_arc: float) -> tuple[float, float]:
+        return first_arc, last_arc if stretch_px is None else min(last_arc, first_arc + stretch_px)
+
     pinch = candidates.choose(
-        candidates.arc_of(crossings[last_under_inside]),
-        total_arc if next_under_after is None else candidates.arc_of(crossings[next_under_after]),
+        *stretch(
+            candidates.arc_of(crossings[last_under_inside]),
+            total_arc if next_under_after is None else candidates.arc_of(crossings[next_under_after]),
+        ),
         on_cable & candidates.room_for(requirements.pinch_clearance_px),
     )
     if pinch is None:
         return None
     far_from_pinch = np.linalg.norm(candidates.xy - candidates.xy[pinch], axis=1) >= requirements.min_separation_px
     cage = candidates.choose(
-        candidates.arc_of(crossings[knot.start]),
-        candidates.arc_of(crossings[first_under_inside]),
+        *stretch(candidates.arc_of(crossings[knot.start]), candidates.arc_of(crossings[first_under_inside])),
         on_cable & far_from_pinch & candidates.room_for(requirements.cage_clearance_px),
     )
     if cage is None:
@@ -177,6 +185,27 @@ def grasp_points(
         pinch_m=_to_table(pinch_xy, depth_m, workspace),
         cage_m=_to_table(cage_xy, depth_m, workspace),
         knot=knot,
+    )
+
+
+def near_knot_grasp_points(state: CableState, mask: np.ndarray, *, requirements: GraspRequirements) -> GraspPoints | None:
+    """Cage and pinch for `state`'s knot, each searched only RETRACE_SPAN_SEPARATIONS gripper separations along its stretch.
+
+    A partial dilation follows a retrace, and a retraced trace ends where the tracer lost the
+    cable: the paper's pinch stretch (to the next undercrossing, else the trace's end) can run out
+    along a free loop, whose most graspable point lies far from the knot, and a 5 cm pull there
+    moves the loop, not the knot. None where the state has no knot, or the trace no room near it.
+    """
+    if state.grasp is None:
+        return None
+    return grasp_points(
+        state.trace.points,
+        state.crossings,
+        state.grasp.knot,
+        mask,
+        kept=[visit.index for visit in state.topology.cancelled],
+        requirements=requirements,
+        stretch_px=RETRACE_SPAN_SEPARATIONS * requirements.min_separation_px,
     )
 
 

@@ -54,6 +54,29 @@ def test_a_repeated_partial_dilation_escalates_only_when_configured(monkeypatch,
     assert seen["partial_pull_m"] == pytest.approx(pull_m) and seen["wiggle"] is wiggle
 
 
+@pytest.mark.parametrize("near_knot, partial, grasped", [(True, True, "near"), (False, True, "state"), (True, False, "state")])
+def test_only_a_partial_dilation_grasps_next_to_the_knot_and_only_when_configured(monkeypatch, near_knot, partial, grasped):
+    import importlib
+
+    import manipulation
+    import perception.endpoints
+    from manipulation import PlanFailure
+
+    seen = {}
+    monkeypatch.setattr(manipulation, "plan_cage_pinch_dilation", lambda *args, **kwargs: seen.update(kwargs) or PlanFailure("no_clearance", "stub"))
+    monkeypatch.setattr(perception.endpoints, "cable_mask", lambda image: None)
+    near = SimpleNamespace(pinch_px=(1.0, 2.0), cage_px=(3.0, 4.0))
+    grasp_points_module = importlib.import_module("perception.state.grasp_points")  # the package's attribute of that name is the function
+    monkeypatch.setattr(grasp_points_module, "near_knot_grasp_points", lambda state, mask, requirements: near)
+    config = load_config(overrides={"session": {"partial_dilation_near_knot": near_knot}})
+    cable = CableManipulation(config, backend=SimpleNamespace(workspace=None), rng=np.random.default_rng(0), requirements=None)
+    state = SimpleNamespace(grasp=SimpleNamespace(pinch_px=(10.0, 10.0), cage_px=(40.0, 10.0)), trace=SimpleNamespace(points=np.zeros((5, 2))))
+    with pytest.raises(JobFailed):
+        cable.dilate(SimpleNamespace(image=None), state, partial, 0, threading.Event())
+    expected = near if grasped == "near" else state.grasp
+    assert (seen["pinch_px"], seen["cage_px"]) == (expected.pinch_px, expected.cage_px)
+
+
 @pytest.mark.parametrize(
     "seek, exposure_plans, pull_plans, expected",
     [(True, True, True, "exposure"), (True, False, True, "pull"), (True, False, False, "anywhere"), (False, True, True, "anywhere")],

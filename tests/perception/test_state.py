@@ -260,6 +260,27 @@ def test_grasp_points_leave_the_grippers_room_beside_another_strand():
     assert refusals(grasp_requirements(config.robot, workspace)) == []
 
 
+def test_near_the_knot_each_point_stays_within_a_short_stretch_of_where_its_search_starts(knot_scene, knot_state):
+    from perception.endpoints import cable_mask
+    from perception.state.grasp_points import CANDIDATE_SPACING_PX, PAPER_REQUIREMENTS, RETRACE_SPAN_SEPARATIONS, near_knot_grasp_points
+
+    _, _, view = knot_scene
+    near = near_knot_grasp_points(knot_state, cable_mask(view.image), requirements=PAPER_REQUIREMENTS)
+    grasp = knot_state.grasp
+    assert near is not None and near.knot == grasp.knot
+    trace = knot_state.trace.points
+    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(trace, axis=0), axis=1))])
+    crossing_arc = [arc[c.trace_index] + c.t * (arc[c.trace_index + 1] - arc[c.trace_index]) for c in knot_state.crossings]
+    unders = [k for k, c in enumerate(knot_state.crossings) if not c.over]
+    pinch_from = crossing_arc[max(k for k in unders if grasp.knot.start <= k < grasp.knot.end)]
+    cage_from = crossing_arc[grasp.knot.start]
+    stretch = RETRACE_SPAN_SEPARATIONS * PAPER_REQUIREMENTS.min_separation_px
+    for point, start in ((near.pinch_px, pinch_from), (near.cage_px, cage_from)):
+        assert start <= _arc_position(trace, np.array(point)) <= start + stretch + CANDIDATE_SPACING_PX
+    assert _arc_position(trace, np.array(grasp.pinch_px)) > pinch_from + stretch  # the paper's: farthest from every crossing
+    assert np.hypot(*np.subtract(near.pinch_px, near.cage_px)) >= PAPER_REQUIREMENTS.min_separation_px
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("method", ["analytic", "learned"])
 def test_the_committed_models_find_the_rendered_knot(knot_scene, method):
