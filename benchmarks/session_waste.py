@@ -17,11 +17,16 @@ config), split by whether the session succeeded:
   endpoint, split by the move (read from its plan's parameters): a perturbation anywhere on the
   cable, or, with `session.seek_hidden_endpoints`, cable dragged back into view (an exposure's
   `pull_m`) or a touching end pulled free (`touching_end_px`).
+- how far apart a partial dilation's pinch and cage were (the median over its plans): the paper's
+  points can lie far apart along a free loop, `session.partial_dilation_near_knot` keeps them
+  next to the knot.
 """
 from __future__ import annotations
 
 import argparse
 import json
+import math
+import statistics
 import sys
 from collections import Counter
 from dataclasses import dataclass, field
@@ -48,6 +53,7 @@ class Waste:
     cable_at_border: int = 0
     blind_perturbed: Counter = field(default_factory=Counter)  # aim -> perturbations after a look with no endpoint, a next look came
     blind_found: Counter = field(default_factory=Counter)  # aim -> of them, the next look found an endpoint
+    partial_apart_px: list = field(default_factory=list)  # pinch-to-cage distance of each executed partial dilation
 
     def add(self, other: "Waste") -> None:
         self.sessions += other.sessions
@@ -60,6 +66,7 @@ class Waste:
         self.cable_at_border += other.cable_at_border
         self.blind_perturbed.update(other.blind_perturbed)
         self.blind_found.update(other.blind_found)
+        self.partial_apart_px += other.partial_apart_px
 
 
 def session_waste(folder: Path) -> Waste:
@@ -108,6 +115,9 @@ def session_waste(folder: Path) -> Waste:
                 blind_aim = "touching end" if "touching_end_px" in plan else "dragged in" if "pull_m" in plan else "anywhere"
             blind = False
             waste.executed[primitive] += 1
+            plan = event.get("plan") or {}
+            if primitive == "partial_dilation" and "pinch_px" in plan:
+                waste.partial_apart_px.append(math.dist(plan["pinch_px"], plan["cage_px"]))
             if primitive in DILATIONS and look is not None:
                 repeat = previous == (look, primitive)
                 waste.repeats[primitive] += repeat
@@ -142,8 +152,8 @@ def report(sessions: list[tuple[Path, str]]) -> str:
         key = (summary["scene"], system, bool(summary["untangled"] and summary["ground_truth_unknotted"]))
         groups.setdefault(key, Waste()).add(session_waste(folder))
     lines = [
-        "| tier | system | sessions | dilations executed | of them on an unchanged look | next look differed: first / repeat | looks with no usable endpoint | with an end touching a strand | with cable leaving the image | after its move the next look found an endpoint: nudged anywhere / dragged into view / touching end pulled |",
-        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+        "| tier | system | sessions | dilations executed | of them on an unchanged look | next look differed: first / repeat | looks with no usable endpoint | with an end touching a strand | with cable leaving the image | after its move the next look found an endpoint: nudged anywhere / dragged into view / touching end pulled | partial dilations: pinch to cage, median px |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     for (tier, system, succeeded), w in sorted(groups.items()):
         executed = sum(w.executed[p] for p in DILATIONS)
@@ -153,7 +163,8 @@ def report(sessions: list[tuple[Path, str]]) -> str:
             f"| {tier} | {system} | {w.sessions} {'succeeded' if succeeded else 'did not succeed'} | {executed} | {repeats} ({parts}) | "
             f"{_share(w, False)} / {_share(w, True)} | "
             f"{w.no_endpoint_looks} | {w.touching_end} | {w.cable_at_border} | "
-            f"{_found(w, 'anywhere')} / {_found(w, 'dragged in')} / {_found(w, 'touching end')} |"
+            f"{_found(w, 'anywhere')} / {_found(w, 'dragged in')} / {_found(w, 'touching end')} | "
+            f"{f'{statistics.median(w.partial_apart_px):.0f} ({len(w.partial_apart_px)})' if w.partial_apart_px else '-'} |"
         )
     return "\n".join(lines)
 

@@ -71,3 +71,15 @@ def test_whether_the_look_after_a_blind_perturbation_found_an_endpoint_is_counte
     waste = session_waste(folder)
     assert (waste.blind_found["touching end"], waste.blind_perturbed["touching end"]) == (1, 1)
     assert (waste.blind_found["anywhere"], waste.blind_perturbed["anywhere"]) == (0, 1)  # the move after a look that found one is not blind
+
+
+def test_partial_dilations_report_how_far_apart_their_grasps_were(tmp_path):
+    folder = _record(tmp_path / "s", [(("RETRACE", 8), "partial_dilation"), (("RETRACE", 6), "partial_dilation")])
+    lines = (folder / "events.jsonl").read_text().splitlines()
+    planned = iter([{"pinch_px": [0.0, 0.0], "cage_px": [30.0, 40.0]}, {}])  # the second from a record that kept no plan
+    events = [json.loads(line) for line in lines]
+    for event in events:
+        if event["type"] == "action":
+            event["plan"] = next(planned)
+    (folder / "events.jsonl").write_text("".join(json.dumps(e) + "\n" for e in events))
+    assert session_waste(folder).partial_apart_px == [50.0]
