@@ -33,5 +33,7 @@ def draw_state(image: np.ndarray, state) -> np.ndarray:
         caption += f" ({topology.name})"
     if coverage is not None and coverage.untraced_px:
         caption += f" | {coverage.untraced_px:.0f} px untraced"
+    if coverage is not None and coverage.length_fraction is not None:
+        caption += f" | {coverage.length_fraction:.0%} of the cable's length"
     cv2.putText(picture, caption, (10, 24), cv2.FONT_HERSHEY_SIMPLEX, 0.7, (255, 255, 255), 2, cv2.LINE_AA)
     return picture

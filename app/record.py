@@ -73,6 +73,7 @@ class SessionRecord:
             trace_end=state.trace.end.name,
             crossings=len(state.crossings),
             untraced_px=round(float(state.coverage.untraced_px), 1),
+            length_fraction=None if state.coverage.length_fraction is None else round(float(state.coverage.length_fraction), 3),
             topology={"status": topology.status, "genus": topology.genus, "name": topology.name, "knots": len(topology.knots)},
         )
 

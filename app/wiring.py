@@ -41,8 +41,8 @@ class CablePerception:
         from perception.state import OtherEndRetry
 
         self.config, self.workspace, self.requirements = config, workspace, requirements
-        cable_length_px = config.cable.length_m * workspace.px_per_m
-        self.other_end_retry = OtherEndRetry(cable_length_px) if config.perception.retry_from_other_end else None
+        self.cable_length_px = config.cable.length_m * workspace.px_per_m
+        self.other_end_retry = OtherEndRetry(self.cable_length_px) if config.perception.retry_from_other_end else None
 
     def detect_endpoints(self, observation: Observation):
         from perception.endpoints import detect_endpoints
@@ -63,6 +63,7 @@ class CablePerception:
             knot_rule=self.config.perception.knot_rule,
             other_end_retry=self.other_end_retry,
             grasp_requirements=self.requirements,
+            cable_length_px=self.cable_length_px,
         )
 
 

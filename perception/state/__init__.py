@@ -20,7 +20,7 @@ from perception.state.grasp_points import PAPER_REQUIREMENTS, GraspRequirements,
 from perception.state.overunder import OverUnderClassifier, VisitLabel, classify_crossings, correct_pair
 from perception.topology import analyze, find_self_crossings, gauss_code_from_crossings, knots_by_rule
 from perception.state.other_end import OtherEndRetry, trace_with_retry
-from perception.tracing import TraceResult
+from perception.tracing import TraceEnd, TraceResult
 
 TOPOLOGY_TIME_LIMIT_S = 1.0  # analyze()'s budget here keeps one estimate near 1.5 s; sessions pass their config's
 
@@ -38,6 +38,7 @@ def estimate(
     knot_rule: str = "invariants",
     grasp_requirements: GraspRequirements = PAPER_REQUIREMENTS,
     other_end_retry: OtherEndRetry | None = None,
+    cable_length_px: float | None = None,
 ) -> CableState:
     """Trace from `start_xy` ((x, y) px near an endpoint) and estimate the cable's state.
 
@@ -46,7 +47,9 @@ def estimate(
     the grasp points loosen: "invariants" (spans gated by the closure's invariants) or "heuristic"
     (the paper's rule alone, for the baseline); `grasp_requirements` what the robot's grippers need
     of them (default: the paper's 30 px apart, no clearance check); `other_end_retry` when to
-    trace again from another endpoint (default: never, as the paper).
+    trace again from another endpoint (default: never, as the paper); `cable_length_px` the
+    cable's length, which a trace from end to end must about measure to count as whole (default:
+    unknown, not compared).
     """
     started = time.perf_counter()
     _check_depth(image, depth_m, workspace)  # before the trace, the slow part
@@ -60,6 +63,7 @@ def estimate(
         topology_time_limit_s=topology_time_limit_s,
         knot_rule=knot_rule,
         grasp_requirements=grasp_requirements,
+        cable_length_px=cable_length_px,
     )
     return dataclasses.replace(state, elapsed_s=time.perf_counter() - started)
 
@@ -74,6 +78,7 @@ def estimate_from_trace(
     topology_time_limit_s: float = TOPOLOGY_TIME_LIMIT_S,
     knot_rule: str = "invariants",
     grasp_requirements: GraspRequirements = PAPER_REQUIREMENTS,
+    cable_length_px: float | None = None,
 ) -> CableState:
     """The state given a trace (a tracer's, or a ground-truth one for measuring the rest alone)."""
     started = time.perf_counter()
@@ -98,7 +103,8 @@ def estimate_from_trace(
             workspace=workspace,
             requirements=grasp_requirements,
         )
-    return CableState(traced, crossings, report, grasp, trace_coverage(mask, points), time.perf_counter() - started)
+    coverage = trace_coverage(mask, points, cable_length_px=cable_length_px if traced.end is TraceEnd.ENDPOINT else None)
+    return CableState(traced, crossings, report, grasp, coverage, time.perf_counter() - started)
 
 
 def default_classifier() -> OverUnderClassifier:

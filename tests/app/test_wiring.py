@@ -25,6 +25,7 @@ def test_perception_settings_reach_the_estimate(monkeypatch, retry):
         assert seen["other_end_retry"].cable_length_px == pytest.approx(2.0 * workspace.px_per_m)
     else:
         assert seen["other_end_retry"] is None
+    assert seen["cable_length_px"] == pytest.approx(2.0 * workspace.px_per_m)  # a whole trace must measure it, retry or not
     assert seen["method"] == "analytic" and seen["knot_rule"] == "heuristic"
     assert seen["endpoints"] == [(1.0, 2.0), (3.0, 4.0)]
 

@@ -329,12 +329,27 @@ def test_a_trace_is_retried_when_it_ran_back_or_skipped_part_of_the_cable():
 def test_a_trace_of_full_length_that_left_visible_cable_untraced_is_retried():
     loop, view = _loop_with_crossings()
     mask = cable_mask(view.image)
-    cable_length_px = float(np.linalg.norm(np.diff(loop, axis=0), axis=1).sum())
-    retry = OtherEndRetry(cable_length_px=cable_length_px)
     whole = TraceResult(loop, TraceEnd.ENDPOINT, "analytic", len(loop), 0.0)
-    assert not retry.wanted(whole, mask)
     skipped_a_loop = dataclasses.replace(whole, points=np.concatenate([loop[:150], loop[220:]]))
-    assert skipped_a_loop.length_px >= 0.8 * cable_length_px and retry.wanted(skipped_a_loop, mask)
+    retry = OtherEndRetry(cable_length_px=skipped_a_loop.length_px)  # its length alone would pass
+    assert not retry.wanted(whole, mask)
+    assert retry.wanted(skipped_a_loop, mask)
+
+
+def test_a_trace_from_end_to_end_shorter_than_the_cable_is_not_whole_even_with_nothing_visibly_left_out():
+    loop, view = _loop_with_crossings()
+    mask = cable_mask(view.image)
+    length_px = float(np.linalg.norm(np.diff(loop, axis=0), axis=1).sum())
+    assert trace_coverage(mask, loop, cable_length_px=length_px).whole
+    hidden_coil = trace_coverage(mask, loop, cable_length_px=length_px / 0.9)  # as a coil hidden beside traced strands
+    assert hidden_coil.untraced_px == 0.0 and hidden_coil.length_fraction == pytest.approx(0.9)
+    assert not hidden_coil.whole
+    others = np.linalg.norm(loop - hidden_coil.skipped_xy, axis=1) <= 20.0  # the place to look: where strands crowd
+    assert np.count_nonzero(np.diff(others.astype(int)) == 1) + others[0] >= 2  # two strands pass there
+    with pytest.raises(ValueError, match="cable_length_px"):
+        trace_coverage(mask, loop, cable_length_px=0.0)
+    state = estimate(view.image, loop[0], method="analytic", classifier=ShadingStandIn(), cable_length_px=length_px / 0.9)
+    assert state.trace.end is TraceEnd.ENDPOINT and not state.coverage.whole
 
 
 def test_coverage_measures_the_cable_a_trace_skipped_and_where():
