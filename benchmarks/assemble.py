@@ -24,6 +24,8 @@ SECTIONS = [
     ("Untangling sessions: where the moves went, with repeated dilations escalated", "session_waste_escalating.md"),
     ("Untangling sessions: seeking a hidden end (ours_seeking beside the default)", "untangling_seeking_check.md"),
     ("Untangling sessions: where the moves went, seeking a hidden end", "session_waste_seeking.md"),
+    ("Untangling sessions: partial dilations next to the knot (ours_near_partial beside the default)", "untangling_near_partial_check.md"),
+    ("Untangling sessions: where the moves went, partial dilations next to the knot", "session_waste_near_partial.md"),
 ]
 INTRO = """# Benchmarks
 
