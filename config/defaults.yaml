@@ -41,7 +41,7 @@ robot:
 perception:
   tracer: learned
   knot_rule: invariants   # exact (knot invariants of the closure) or the paper's heuristic rule alone
-  retry_from_other_end: true   # a trace that runs back on itself, or reaches an end shorter than cable.length_m or leaving visible cable untraced, is traced again from the other endpoint (not in the paper)
+  retry_from_other_end: true   # a trace that runs back on itself, or reaches an end far shorter than cable.length_m or leaving visible cable untraced, is traced again from the other endpoint (not in the paper)
   verify_whole_trace: true     # "untangled" only on a trace that left no visible cable untraced and, end to end, about measures cable.length_m; a trace that skipped cable gets a perturbation there (not in the paper)
   step_px: 12.0
   max_steps: 500

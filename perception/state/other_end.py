@@ -1,7 +1,7 @@
 """Tracing again from the cable's other end when the first trace is plainly incomplete.
 
 A trace runs back on itself (RETRACE) where it enters a dense knot and jumps to a parallel strand;
-one that reaches the other end shorter than the cable, or leaving visible cable untraced
+one that reaches the other end far shorter than the cable, or leaving visible cable untraced
 (perception.state.coverage), has jumped over part of it. Entered from
 the cable's other end, the same knot is often traced through, and one more trace costs far less
 robot time than the partial dilation or the wasted verification the first trace would lead to.
@@ -23,6 +23,7 @@ class OtherEndRetry:
     """`cable_length_px`: the cable's length in image pixels, laid flat (None: unknown, no length check)."""
 
     cable_length_px: float | None = None
+    min_length_fraction: float = 0.8  # far short: it jumped a stretch; a trace a little short is caught later, by the state's coverage
 
     def __post_init__(self):
         if self.cable_length_px is not None and not self.cable_length_px > 0:
@@ -32,7 +33,8 @@ class OtherEndRetry:
         """Reached an end, having covered about the whole cable (`mask`: the image's cable pixels)."""
         if traced.end is not TraceEnd.ENDPOINT:
             return False
-        return trace_coverage(mask, traced.points, cable_length_px=self.cable_length_px).whole
+        long_enough = self.cable_length_px is None or traced.length_px >= self.min_length_fraction * self.cable_length_px
+        return long_enough and trace_coverage(mask, traced.points).whole
 
     def wanted(self, traced: TraceResult, mask: np.ndarray) -> bool:
         return traced.end is TraceEnd.RETRACE or (traced.end is TraceEnd.ENDPOINT and not self.complete(traced, mask))
