@@ -120,10 +120,13 @@ class CableManipulation:
         return self._run(plan, cancel)
 
     def perturb_skipped(self, observation: Observation, state, cancel: threading.Event):
+        """At the untraced cable; a trace short of the cable with none in view, next to where its strands crowd."""
         from manipulation import plan_perturbation
 
         if state.coverage.skipped_xy is None:
             raise JobFailed(FailureKind.PRECONDITION, "nothing_skipped", "the trace left no visible cable out")
+        if not state.coverage.untraced_px:  # the crowded point lies on the trace, among strands: grasp beside it
+            return self.perturb_tangle(observation, state, state.coverage.skipped_xy, cancel)
         plan = plan_perturbation(observation, self.backend.workspace, grasp_px=state.coverage.skipped_xy, rng=self.rng, robot_config=self.config.robot)
         return self._run(plan, cancel)
 

@@ -39,6 +39,16 @@ def test_perturbing_skipped_cable_when_nothing_was_skipped_is_refused_by_name():
     assert refused.value.code == "nothing_skipped"
 
 
+def test_a_short_trace_with_nothing_in_view_untraced_is_perturbed_beside_its_crowded_spot(monkeypatch):
+    config = load_config()
+    manipulation = CableManipulation(config, backend=None, rng=np.random.default_rng(0), requirements=None)
+    aimed = []
+    monkeypatch.setattr(manipulation, "perturb_tangle", lambda observation, state, near_px, cancel: aimed.append(near_px) or "perturbed")
+    short = SimpleNamespace(coverage=SimpleNamespace(untraced_px=0.0, skipped_xy=(40.0, 50.0)))
+    assert manipulation.perturb_skipped(observation=None, state=short, cancel=threading.Event()) == "perturbed"
+    assert aimed == [(40.0, 50.0)]
+
+
 @pytest.mark.parametrize("escalate, repeats, pull_m, wiggle", [(False, 2, 0.05, False), (True, 0, 0.05, False), (True, 2, 0.2, True)])
 def test_a_repeated_partial_dilation_escalates_only_when_configured(monkeypatch, escalate, repeats, pull_m, wiggle):
     import manipulation
