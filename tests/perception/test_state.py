@@ -8,6 +8,7 @@ from config import load_config
 from hardware.sim.rendering import CableDrawing, render_cables
 from hardware.workspace import Workspace
 from perception.endpoints import cable_mask
+from perception.learning.curves import arc_length
 from perception.state import Coverage, OtherEndRetry, estimate, estimate_from_trace
 from perception.state.coverage import trace_coverage
 from perception.state.grasp_points import CROSSING_CLEARANCE_PX, MIN_CAGE_PINCH_PX
@@ -261,7 +262,6 @@ def test_grasp_points_leave_the_grippers_room_beside_another_strand():
 
 
 def test_near_the_knot_each_point_stays_within_a_short_stretch_of_where_its_search_starts(knot_scene, knot_state):
-    from perception.endpoints import cable_mask
     from perception.state.grasp_points import CANDIDATE_SPACING_PX, PAPER_REQUIREMENTS, RETRACE_SPAN_SEPARATIONS, near_knot_grasp_points
 
     _, _, view = knot_scene
@@ -269,7 +269,7 @@ def test_near_the_knot_each_point_stays_within_a_short_stretch_of_where_its_sear
     grasp = knot_state.grasp
     assert near is not None and near.knot == grasp.knot
     trace = knot_state.trace.points
-    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(trace, axis=0), axis=1))])
+    arc = arc_length(trace)
     crossing_arc = [arc[c.trace_index] + c.t * (arc[c.trace_index + 1] - arc[c.trace_index]) for c in knot_state.crossings]
     unders = [k for k, c in enumerate(knot_state.crossings) if not c.over]
     pinch_from = crossing_arc[max(k for k in unders if grasp.knot.start <= k < grasp.knot.end)]
@@ -329,11 +329,12 @@ def test_a_trace_is_retried_when_it_ran_back_or_skipped_part_of_the_cable():
 def test_a_trace_of_full_length_that_left_visible_cable_untraced_is_retried():
     loop, view = _loop_with_crossings()
     mask = cable_mask(view.image)
+    cable_length_px = float(np.linalg.norm(np.diff(loop, axis=0), axis=1).sum())
+    retry = OtherEndRetry(cable_length_px=cable_length_px)
     whole = TraceResult(loop, TraceEnd.ENDPOINT, "analytic", len(loop), 0.0)
-    skipped_a_loop = dataclasses.replace(whole, points=np.concatenate([loop[:150], loop[220:]]))
-    retry = OtherEndRetry(cable_length_px=skipped_a_loop.length_px)  # its length alone would pass
     assert not retry.wanted(whole, mask)
-    assert retry.wanted(skipped_a_loop, mask)
+    skipped_a_loop = dataclasses.replace(whole, points=np.concatenate([loop[:150], loop[220:]]))
+    assert skipped_a_loop.length_px >= 0.8 * cable_length_px and retry.wanted(skipped_a_loop, mask)
 
 
 def test_a_trace_from_end_to_end_shorter_than_the_cable_is_not_whole_even_with_nothing_visibly_left_out():
