@@ -5,6 +5,7 @@ import py_trees
 from py_trees.common import Access, Status
 
 from behaviours import keys
+from behaviours.manipulation_actions import PerturbSkippedCable, look_of
 from perception.topology import knots_by_rule
 
 
@@ -56,6 +57,22 @@ class TraceSkippedCable(_Check):
         state = self.blackboard.get(keys.STATE)
         skipped = state.trace.end.name == "ENDPOINT" and not state.coverage.whole
         return skipped, f"{state.coverage.untraced_px:.0f} px of cable untraced"
+
+
+class SkippedCableAgain(TraceSkippedCable):
+    """The trace skipped cable on the look the last nudge of skipped cable was planned from.
+
+    Another nudge there would likely change nothing again (that nudge moved cable the tracer
+    never reached); separating the endpoints rearranges the whole cable.
+    """
+
+    reads = (keys.STATE, keys.LAST_MOVE)
+
+    def check(self):
+        skipped, because = super().check()
+        last = self.blackboard.get(keys.LAST_MOVE)
+        again = last is not None and (last.move, last.look) == (PerturbSkippedCable.move, look_of(self.blackboard.get(keys.STATE)))
+        return skipped and again, f"{because}, {'the same look as' if again else 'not the look of'} the last nudge of skipped cable"
 
 
 class NoKnotOnCompleteTrace(_Check):

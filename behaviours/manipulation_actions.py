@@ -19,9 +19,9 @@ MISSES = ("grasp_missed",)  # the robot moved but never held the cable
 class LastMove:
     """An executed move and the look it was planned from, so the next move can tell it repeats it."""
 
-    primitive: str
+    move: str  # the primitive, or which use of it (a dilation, a nudge of skipped cable)
     look: tuple
-    repeats: int  # moves of this primitive executed just before it from the same look
+    repeats: int  # moves of this kind executed just before it from the same look
 
 
 def look(trace_end: str, crossings: int, status: str, genus: int | None) -> tuple:
@@ -31,6 +31,13 @@ def look(trace_end: str, crossings: int, status: str, genus: int | None) -> tupl
 
 def look_of(state) -> tuple:
     return look(state.trace.end.name, len(state.crossings), state.topology.status, state.topology.genus)
+
+
+def planned_move(move: str, state, last: LastMove | None) -> LastMove:
+    """A `move` planned from `state`, counting those run just before it from the same look."""
+    seen = look_of(state)
+    repeats = last.repeats + 1 if last is not None and (last.move, last.look) == (move, seen) else 0
+    return LastMove(move, seen, repeats)
 
 
 class ManipulationAction(JobBehaviour):
@@ -77,7 +84,7 @@ class ManipulationAction(JobBehaviour):
         return self.fail(kind, outcome.reason or "failed", outcome.message)
 
     def executed_move(self) -> LastMove | None:
-        """What /last_move becomes once this move has run; None where no dilation could repeat it."""
+        """What /last_move becomes once this move has run; None where no later move asks whether it repeats it."""
         return None
 
 
@@ -115,12 +122,20 @@ class PerturbTangle(Perturb):
 
 
 class PerturbSkippedCable(ManipulationAction):
-    """The trace skipped visible cable: move that cable, so the next look traces it (or the knot in it)."""
+    """The trace skipped visible cable: move that cable, so the next look traces it (or the knot in it).
 
+    Sets /last_move, so the tree can tell when the next look is one this nudge left as it was.
+    """
+
+    reads = (keys.OBSERVATION, keys.STATE, keys.LAST_MOVE)
     primitive = "perturbation"
+    move = "skipped_cable_perturbation"
 
     def work(self, inputs, cancel: threading.Event):
         return self.services.manipulation.perturb_skipped(*inputs, cancel)
+
+    def executed_move(self) -> LastMove | None:
+        return planned_move(self.move, self.blackboard.get(keys.STATE), self.blackboard.get(keys.LAST_MOVE))
 
 
 class Expose(ManipulationAction):
@@ -147,10 +162,8 @@ class Dilate(ManipulationAction):
 
     def inputs(self):
         observation, state = super().inputs()
-        seen, last = look_of(state), self.blackboard.get(keys.LAST_MOVE)
-        repeats = last.repeats + 1 if last is not None and (last.primitive, last.look) == (self.primitive, seen) else 0
-        self._move = LastMove(self.primitive, seen, repeats)
-        return observation, state, repeats
+        self._move = planned_move(self.primitive, state, self.blackboard.get(keys.LAST_MOVE))
+        return observation, state, self._move.repeats
 
     def work(self, inputs, cancel: threading.Event):
         observation, state, repeats = inputs

@@ -44,31 +44,48 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 RESULTS = Path(__file__).resolve().parent / "results"
 FIRST_SEED = 2000
 OURS_PERCEPTION = {"tracer": "learned", "knot_rule": "invariants", "retry_from_other_end": True, "verify_whole_trace": True}
+SESSION_CHOICES = ("escalate_repeated_dilations", "seek_hidden_endpoints", "partial_dilation_near_knot", "separate_on_repeated_skip")
+
+
+def _session(*on: str) -> dict:
+    """Every session choice the systems differ in, set: those named on, the rest off."""
+    if not set(on) <= set(SESSION_CHOICES):
+        raise ValueError(f"unknown session choices {sorted(set(on) - set(SESSION_CHOICES))}")
+    return {choice: choice in on for choice in SESSION_CHOICES}
+
+
 SYSTEMS = {  # name: (config overrides, what the report says it is)
     "ours": (
-        {"perception": OURS_PERCEPTION, "session": {"escalate_repeated_dilations": False, "seek_hidden_endpoints": False, "partial_dilation_near_knot": False}},
+        {"perception": OURS_PERCEPTION, "session": _session()},
         "learned tracer, knot decisions from invariants, a retraced or incomplete trace traced again from the other end, untangled only on a whole trace; no escalation (the default until the escalation was measured on D1-D3)",
     ),
     "ours_escalating": (
-        {"perception": OURS_PERCEPTION, "session": {"escalate_repeated_dilations": True, "seek_hidden_endpoints": False, "partial_dilation_near_knot": False}},
+        {"perception": OURS_PERCEPTION, "session": _session("escalate_repeated_dilations")},
         "the default: ours, and a dilation planned from the same look as the one before wiggles (a partial one also pulls twice as far per repeat)",
     ),
     "ours_seeking": (
-        {"perception": OURS_PERCEPTION, "session": {"escalate_repeated_dilations": True, "seek_hidden_endpoints": True, "partial_dilation_near_knot": False}},
+        {"perception": OURS_PERCEPTION, "session": _session("escalate_repeated_dilations", "seek_hidden_endpoints")},
         "ours_escalating, and a look with no free endpoint seeks a hidden one: drags cable that leaves the view back in, else pulls an end that runs into another strand back along its own cable, else nudges the cable anywhere (as before)",
     ),
     "ours_near_partial": (
-        {"perception": OURS_PERCEPTION, "session": {"escalate_repeated_dilations": True, "seek_hidden_endpoints": True, "partial_dilation_near_knot": True}},
+        {"perception": OURS_PERCEPTION, "session": _session("escalate_repeated_dilations", "seek_hidden_endpoints", "partial_dilation_near_knot")},
         "ours_seeking, and a partial dilation grasps within two gripper separations of the knot, not at the most graspable point of the whole stretch (which can lie out on a free loop)",
     ),
+    "ours_spreading": (
+        {
+            "perception": OURS_PERCEPTION,
+            "session": _session("escalate_repeated_dilations", "seek_hidden_endpoints", "partial_dilation_near_knot", "separate_on_repeated_skip"),
+        },
+        "ours_near_partial, and a trace that skipped cable on the look the last nudge of skipped cable left as it was gets verification's endpoint separation and second look instead of another nudge",
+    ),
     "ours_one_end": (
-        {"perception": {**OURS_PERCEPTION, "retry_from_other_end": False}, "session": {"escalate_repeated_dilations": False, "seek_hidden_endpoints": False, "partial_dilation_near_knot": False}},
+        {"perception": {**OURS_PERCEPTION, "retry_from_other_end": False}, "session": _session()},
         "ours without tracing again from the other end (one trace per look, as the paper)",
     ),
     "baseline": (
         {
             "perception": {"tracer": "analytic", "knot_rule": "heuristic", "retry_from_other_end": False, "verify_whole_trace": False},
-            "session": {"escalate_repeated_dilations": False, "seek_hidden_endpoints": False, "partial_dilation_near_knot": False},
+            "session": _session(),
         },
         "analytic tracer, the paper's heuristic knot rule, one trace per look, untangled on any trace that reaches an end",
     ),

@@ -96,6 +96,7 @@ class SessionConfig:
     escalate_repeated_dilations: bool
     seek_hidden_endpoints: bool
     partial_dilation_near_knot: bool
+    separate_on_repeated_skip: bool
     snapshots: str = choice("every", "changes", "none")
     out_dir: str
 

@@ -12,7 +12,9 @@ look; after `session.stalled_moves_before_perturbing` of them in a row the cycle
 cable where the move was aimed instead, for a different look. And with
 `perception.verify_whole_trace`, a trace that reached an end but skipped visible cable (jumped
 across a crossing past a loop) shows no knot it never saw: instead of verifying, the cycle
-perturbs the skipped cable, and verification needs a whole trace. Perception may trace a look
+perturbs the skipped cable, and verification needs a whole trace. With
+`session.separate_on_repeated_skip`, a look the last such nudge left as it was gets the verify
+branch instead (its endpoint separation rearranges all the cable). Perception may trace a look
 twice (`perception.retry_from_other_end`, see `perception.state.other_end`); the tree sees one trace.
 
 Each cycle ends by asking `Untangled?`; until it holds, `CycleLimit` (py_trees' Retry) runs a
@@ -27,7 +29,17 @@ import py_trees
 from py_trees.composites import Selector, Sequence
 from py_trees.decorators import FailureIsSuccess
 
-from behaviours.conditions import IsUntangled, KnotFound, MarkUntangled, MovesStalled, NoKnotOnCompleteTrace, StartCycle, TraceEndedBy, TraceSkippedCable
+from behaviours.conditions import (
+    IsUntangled,
+    KnotFound,
+    MarkUntangled,
+    MovesStalled,
+    NoKnotOnCompleteTrace,
+    SkippedCableAgain,
+    StartCycle,
+    TraceEndedBy,
+    TraceSkippedCable,
+)
 from behaviours.manipulation_actions import Dilate, Expose, Perturb, PerturbSkippedCable, PerturbTangle, SeparateEndpoints
 from behaviours.perception_actions import Capture, DetectEndpoints, EstimateState
 from behaviours.session_limits import CycleLimit, SessionTimeLimit
@@ -44,7 +56,7 @@ def create_untangle_tree(config: AppConfig) -> py_trees.behaviour.Behaviour:
             Capture("Capture"),
             _find_endpoints(),
             EstimateState("Trace"),
-            _respond_to_state(rule, whole_trace, config.session.stalled_moves_before_perturbing),
+            _respond_to_state(rule, whole_trace, config.session.stalled_moves_before_perturbing, config.session.separate_on_repeated_skip),
             IsUntangled("Untangled?"),
         ],
     )
@@ -61,12 +73,10 @@ def _find_endpoints() -> py_trees.behaviour.Behaviour:
     return Selector("Find Endpoints", memory=True, children=[DetectEndpoints("Detect Endpoints"), perturb_and_look_again])
 
 
-def _respond_to_state(rule: str, whole_trace: bool, stalled_moves_before_perturbing: int) -> py_trees.behaviour.Behaviour:
-    def branch(name, condition, action):
-        return Sequence(name, memory=True, children=[condition, FailureIsSuccess(f"{action.name} Done", action)])
-
+def _verify(name: str, rule: str, whole_trace: bool) -> py_trees.behaviour.Behaviour:
+    """Endpoint separation, second look, untangled on no knot on a complete trace; done its own way, it ends the cycle."""
     verify = Sequence(
-        "Verify",
+        name,
         memory=True,
         children=[
             SeparateEndpoints("Endpoint Separation"),
@@ -77,7 +87,19 @@ def _respond_to_state(rule: str, whole_trace: bool, stalled_moves_before_perturb
             MarkUntangled(),
         ],
     )
+    return FailureIsSuccess(f"{name} Done", verify)
+
+
+def _respond_to_state(
+    rule: str, whole_trace: bool, stalled_moves_before_perturbing: int, separate_on_repeated_skip: bool
+) -> py_trees.behaviour.Behaviour:
+    def branch(name, condition, action):
+        return Sequence(name, memory=True, children=[condition, FailureIsSuccess(f"{action.name} Done", action)])
+
     look_at_skipped = [branch("Look At Skipped", TraceSkippedCable("Trace Skipped Cable?"), PerturbSkippedCable("Perturb Skipped Cable"))]
+    if separate_on_repeated_skip:
+        spread = Sequence("Spread Skipped", memory=True, children=[SkippedCableAgain("Skipped Again?"), _verify("Separate And Verify", rule, whole_trace)])
+        look_at_skipped.insert(0, spread)
     return Selector(
         "Respond To Trace",
         memory=True,
@@ -87,6 +109,6 @@ def _respond_to_state(rule: str, whole_trace: bool, stalled_moves_before_perturb
             branch("Loosen", TraceEndedBy("Trace Retraced?", "RETRACE"), Dilate("Partial Dilation", partial=True)),
             branch("Untie", KnotFound("Knot Found?", rule), Dilate("Cage-Pinch Dilation", partial=False)),
             *(look_at_skipped if whole_trace else []),
-            FailureIsSuccess("Verify Done", verify),
+            _verify("Verify", rule, whole_trace),
         ],
     )

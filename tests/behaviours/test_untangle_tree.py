@@ -16,8 +16,8 @@ from config import load_config
 from fakes import Outcome, RecordingManipulation, ScriptedPerception, state
 
 
-def run(services, *, max_cycles=10, max_minutes=15.0, max_ticks=2000):
-    config = load_config(overrides={"session": {"max_cycles": max_cycles, "max_minutes": max_minutes}})
+def run(services, *, max_cycles=10, max_minutes=15.0, max_ticks=2000, **session):
+    config = load_config(overrides={"session": {"max_cycles": max_cycles, "max_minutes": max_minutes, **session}})
     tree = py_trees.trees.BehaviourTree(create_tree("untangle", config))
     tree.setup(services=services)
     status = tick_until_done(tree, period_s=0.001, max_ticks=max_ticks)
@@ -86,6 +86,28 @@ def test_trace_that_skipped_cable_perturbs_it_and_is_not_called_untangled(make_s
     # the skipped look gets a perturbation; a second look that skipped cable fails verification
     assert services.manipulation.calls == ["perturb_skipped", "separation", "separation"]
     assert board.get(keys.CYCLE) == 3
+
+
+@pytest.mark.parametrize("separate", [False, True])
+def test_a_skipped_look_the_last_nudge_left_as_it_was_is_separated_when_asked(make_services, separate):
+    skipped, whole = state(untraced_px=400.0), state()
+    looks = [skipped, skipped, skipped, whole, whole]
+    services = make_services(ScriptedPerception(endpoints=[[(1, 1)]], states=looks))
+    status, _ = run(services, separate_on_repeated_skip=separate)
+    assert status == Status.SUCCESS
+    if separate:  # the second look repeats the first: separation and a second look, which skipped cable again
+        assert services.manipulation.calls == ["perturb_skipped", "separation", "separation"]
+    else:
+        assert services.manipulation.calls == ["perturb_skipped"] * 3 + ["separation"]
+
+
+def test_a_skipped_look_unlike_the_one_nudged_is_nudged_again(make_services):
+    skipped, other_skipped = state(untraced_px=400.0), state(untraced_px=400.0)
+    other_skipped.crossings = (1, 2)
+    services = make_services(ScriptedPerception(endpoints=[[(1, 1)]], states=[skipped, other_skipped, state(), state()]))
+    status, _ = run(services, separate_on_repeated_skip=True)
+    assert status == Status.SUCCESS
+    assert services.manipulation.calls == ["perturb_skipped", "perturb_skipped", "separation"]
 
 
 def test_the_paper_verifies_on_any_trace_that_reaches_an_end(make_services):
