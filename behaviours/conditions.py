@@ -76,10 +76,9 @@ class SkippedCableAgain(TraceSkippedCable):
 
 
 class NoKnotOnCompleteTrace(_Check):
-    """Untangled only when the cable was traced end to end and no knot is seen on it.
+    """Untangled only when the cable was traced end to end and no knot is seen on it (`no_knot_seen`).
 
-    With invariants, "no knot" means the closure is exactly the unknot (an "unknown" verdict is
-    not enough); with the heuristic rule, that the rule finds no knot. With `whole_trace`, the
+    With `whole_trace`, the
     trace must also have left no visible cable untraced; without it (the paper), reaching an end
     is enough.
     """
@@ -91,12 +90,28 @@ class NoKnotOnCompleteTrace(_Check):
     def check(self):
         state = self.blackboard.get(keys.STATE)
         complete = state.trace.end.name == "ENDPOINT" and (state.coverage.whole or not self.whole_trace)
-        if self.rule == "invariants":
-            no_knot = state.topology.knotted is False
-        else:
-            no_knot = not state.topology.heuristic_knots
         untraced = f", {state.coverage.untraced_px:.0f} px untraced" if self.whole_trace else ""
-        return complete and no_knot, f"complete trace: {complete}{untraced}, closure {state.topology.status}"
+        return complete and no_knot_seen(state.topology, self.rule), f"complete trace: {complete}{untraced}, closure {state.topology.status}"
+
+
+class RetracedWithoutKnot(_Check):
+    """The trace retraced, and what it traced before that shows no knot: loosening may let it through."""
+
+    def __init__(self, name: str, rule: str):
+        super().__init__(name)
+        self.rule = rule
+
+    def check(self):
+        state = self.blackboard.get(keys.STATE)
+        retraced = state.trace.end.name == "RETRACE"
+        return retraced and no_knot_seen(state.topology, self.rule), f"trace ended by {state.trace.end.name}, closure {state.topology.status}"
+
+
+def no_knot_seen(topology, rule: str) -> bool:
+    """With invariants, the closure is exactly the unknot (an "unknown" verdict is not enough); else the rule finds none."""
+    if rule == "invariants":
+        return topology.knotted is False
+    return not topology.heuristic_knots
 
 
 class MovesStalled(_Check):

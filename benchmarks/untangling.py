@@ -44,7 +44,14 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 RESULTS = Path(__file__).resolve().parent / "results"
 FIRST_SEED = 2000
 OURS_PERCEPTION = {"tracer": "learned", "knot_rule": "invariants", "retry_from_other_end": True, "verify_whole_trace": True}
-SESSION_CHOICES = ("escalate_repeated_dilations", "seek_hidden_endpoints", "partial_dilation_near_knot", "separate_on_repeated_skip")
+SESSION_CHOICES = (
+    "escalate_repeated_dilations",
+    "seek_hidden_endpoints",
+    "partial_dilation_near_knot",
+    "separate_on_repeated_skip",
+    "loosen_retraced_second_look",
+)
+SPREADING_CHOICES = ("escalate_repeated_dilations", "seek_hidden_endpoints", "partial_dilation_near_knot", "separate_on_repeated_skip")
 
 
 def _session(*on: str) -> dict:
@@ -72,11 +79,12 @@ SYSTEMS = {  # name: (config overrides, what the report says it is)
         "ours_seeking, and a partial dilation grasps within two gripper separations of the knot, not at the most graspable point of the whole stretch (which can lie out on a free loop)",
     ),
     "ours_spreading": (
-        {
-            "perception": OURS_PERCEPTION,
-            "session": _session("escalate_repeated_dilations", "seek_hidden_endpoints", "partial_dilation_near_knot", "separate_on_repeated_skip"),
-        },
+        {"perception": OURS_PERCEPTION, "session": _session(*SPREADING_CHOICES)},
         "ours_near_partial, and a trace that skipped cable on the look the last nudge of skipped cable left as it was gets verification's endpoint separation and second look instead of another nudge",
+    ),
+    "ours_loosened_verify": (
+        {"perception": OURS_PERCEPTION, "session": _session(*SPREADING_CHOICES, "loosen_retraced_second_look")},
+        "ours_spreading, and verification's second look, if it retraced without showing a knot, gets a partial dilation and a third look that verifies in its place",
     ),
     "ours_one_end": (
         {"perception": {**OURS_PERCEPTION, "retry_from_other_end": False}, "session": _session()},

@@ -58,6 +58,7 @@ session:
   seek_hidden_endpoints: false         # a look with no free endpoint drags cable that leaves the view back in, else pulls an end that runs into another strand back along its cable, before nudging the cable anywhere (not in the paper; BENCHMARKS.md: ours_seeking)
   partial_dilation_near_knot: false    # a partial dilation (after a retrace) grasps within two gripper separations of the knot, not at the most graspable point of the whole stretch, which can lie out on a free loop (not in the paper; BENCHMARKS.md: ours_near_partial)
   separate_on_repeated_skip: false     # a trace that skipped cable, on the look the last nudge of skipped cable left as it was, gets the endpoint separation and second look of verification instead of another nudge (not in the paper; BENCHMARKS.md: ours_spreading)
+  loosen_retraced_second_look: false   # verification's second look, if it retraced without showing a knot, gets a partial dilation and a third look that verifies in its place (not in the paper; BENCHMARKS.md: ours_loosened_verify)
   snapshots: changes
   out_dir: runs
 yumi:                    # the real workcell; unused in simulation

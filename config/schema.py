@@ -97,6 +97,7 @@ class SessionConfig:
     seek_hidden_endpoints: bool
     partial_dilation_near_knot: bool
     separate_on_repeated_skip: bool
+    loosen_retraced_second_look: bool
     snapshots: str = choice("every", "changes", "none")
     out_dir: str
 

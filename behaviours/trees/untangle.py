@@ -14,7 +14,11 @@ cable where the move was aimed instead, for a different look. And with
 across a crossing past a loop) shows no knot it never saw: instead of verifying, the cycle
 perturbs the skipped cable, and verification needs a whole trace. With
 `session.separate_on_repeated_skip`, a look the last such nudge left as it was gets the verify
-branch instead (its endpoint separation rearranges all the cable). Perception may trace a look
+branch instead (its endpoint separation rearranges all the cable). With
+`session.loosen_retraced_second_look`, a second look that retraced without showing a knot gets a
+partial dilation and a third look, which verifies instead of the cycle ending unverified (a
+separation often leaves strands that the tracer retraces along, and the next separation does so
+again). Perception may trace a look
 twice (`perception.retry_from_other_end`, see `perception.state.other_end`); the tree sees one trace.
 
 Each cycle ends by asking `Untangled?`; until it holds, `CycleLimit` (py_trees' Retry) runs a
@@ -35,6 +39,7 @@ from behaviours.conditions import (
     MarkUntangled,
     MovesStalled,
     NoKnotOnCompleteTrace,
+    RetracedWithoutKnot,
     SkippedCableAgain,
     StartCycle,
     TraceEndedBy,
@@ -43,7 +48,7 @@ from behaviours.conditions import (
 from behaviours.manipulation_actions import Dilate, Expose, Perturb, PerturbSkippedCable, PerturbTangle, SeparateEndpoints
 from behaviours.perception_actions import Capture, DetectEndpoints, EstimateState
 from behaviours.session_limits import CycleLimit, SessionTimeLimit
-from config import AppConfig
+from config import AppConfig, SessionConfig
 
 
 def create_untangle_tree(config: AppConfig) -> py_trees.behaviour.Behaviour:
@@ -56,7 +61,7 @@ def create_untangle_tree(config: AppConfig) -> py_trees.behaviour.Behaviour:
             Capture("Capture"),
             _find_endpoints(),
             EstimateState("Trace"),
-            _respond_to_state(rule, whole_trace, config.session.stalled_moves_before_perturbing, config.session.separate_on_repeated_skip),
+            _respond_to_state(rule, whole_trace, config.session),
             IsUntangled("Untangled?"),
         ],
     )
@@ -73,8 +78,27 @@ def _find_endpoints() -> py_trees.behaviour.Behaviour:
     return Selector("Find Endpoints", memory=True, children=[DetectEndpoints("Detect Endpoints"), perturb_and_look_again])
 
 
-def _verify(name: str, rule: str, whole_trace: bool) -> py_trees.behaviour.Behaviour:
-    """Endpoint separation, second look, untangled on no knot on a complete trace; done its own way, it ends the cycle."""
+def _verify(name: str, rule: str, whole_trace: bool, loosen_retraced_second_look: bool) -> py_trees.behaviour.Behaviour:
+    """Endpoint separation, second look, untangled on no knot on a complete trace; done its own way, it ends the cycle.
+
+    With `loosen_retraced_second_look`, a second look that retraced without a knot gets a partial
+    dilation and a third look, which verifies in its place.
+    """
+    verified = NoKnotOnCompleteTrace("No Knot On Complete Trace?", rule, whole_trace)
+    if loosen_retraced_second_look:
+        loosen_and_look_again = Sequence(
+            "Loosen And Look Again",
+            memory=True,
+            children=[
+                RetracedWithoutKnot("Retraced Without Knot?", rule),
+                Dilate("Partial Dilation", partial=True),
+                Capture("Third Look"),
+                DetectEndpoints("Detect Endpoints Once More"),
+                EstimateState("Trace Once More"),
+                NoKnotOnCompleteTrace("No Knot On Complete Trace Now?", rule, whole_trace),
+            ],
+        )
+        verified = Selector("Verified?", memory=True, children=[verified, loosen_and_look_again])
     verify = Sequence(
         name,
         memory=True,
@@ -83,32 +107,31 @@ def _verify(name: str, rule: str, whole_trace: bool) -> py_trees.behaviour.Behav
             Capture("Second Look"),
             DetectEndpoints("Detect Endpoints Again"),
             EstimateState("Trace Again"),
-            NoKnotOnCompleteTrace("No Knot On Complete Trace?", rule, whole_trace),
+            verified,
             MarkUntangled(),
         ],
     )
     return FailureIsSuccess(f"{name} Done", verify)
 
 
-def _respond_to_state(
-    rule: str, whole_trace: bool, stalled_moves_before_perturbing: int, separate_on_repeated_skip: bool
-) -> py_trees.behaviour.Behaviour:
+def _respond_to_state(rule: str, whole_trace: bool, session: SessionConfig) -> py_trees.behaviour.Behaviour:
     def branch(name, condition, action):
         return Sequence(name, memory=True, children=[condition, FailureIsSuccess(f"{action.name} Done", action)])
 
     look_at_skipped = [branch("Look At Skipped", TraceSkippedCable("Trace Skipped Cable?"), PerturbSkippedCable("Perturb Skipped Cable"))]
-    if separate_on_repeated_skip:
-        spread = Sequence("Spread Skipped", memory=True, children=[SkippedCableAgain("Skipped Again?"), _verify("Separate And Verify", rule, whole_trace)])
+    loosen = session.loosen_retraced_second_look
+    if session.separate_on_repeated_skip:
+        spread = Sequence("Spread Skipped", memory=True, children=[SkippedCableAgain("Skipped Again?"), _verify("Separate And Verify", rule, whole_trace, loosen)])
         look_at_skipped.insert(0, spread)
     return Selector(
         "Respond To Trace",
         memory=True,
         children=[
-            branch("Unstick", MovesStalled("Moves Stalled?", stalled_moves_before_perturbing), PerturbTangle("Unsticking Perturbation")),
+            branch("Unstick", MovesStalled("Moves Stalled?", session.stalled_moves_before_perturbing), PerturbTangle("Unsticking Perturbation")),
             branch("Expose", TraceEndedBy("Trace Left Workspace?", "EDGE"), Expose("Exposure Move")),
             branch("Loosen", TraceEndedBy("Trace Retraced?", "RETRACE"), Dilate("Partial Dilation", partial=True)),
             branch("Untie", KnotFound("Knot Found?", rule), Dilate("Cage-Pinch Dilation", partial=False)),
             *(look_at_skipped if whole_trace else []),
-            _verify("Verify", rule, whole_trace),
+            _verify("Verify", rule, whole_trace, loosen),
         ],
     )

@@ -110,6 +110,39 @@ def test_a_skipped_look_unlike_the_one_nudged_is_nudged_again(make_services):
     assert services.manipulation.calls == ["perturb_skipped", "perturb_skipped", "separation"]
 
 
+@pytest.mark.parametrize("loosen", [False, True])
+def test_a_second_look_that_retraced_without_a_knot_is_loosened_and_looked_at_again_when_asked(make_services, loosen):
+    looks = [state(), state(end="RETRACE"), state(), state()]
+    services = make_services(ScriptedPerception(endpoints=[[(1, 1)]], states=looks))
+    status, board = run(services, loosen_retraced_second_look=loosen)
+    assert status == Status.SUCCESS
+    if loosen:  # the third look, after the partial dilation, verifies in the same cycle
+        assert services.manipulation.calls == ["separation", "partial_dilation"]
+        assert board.get(keys.CYCLE) == 1
+    else:
+        assert services.manipulation.calls == ["separation", "separation"]
+        assert board.get(keys.CYCLE) == 2
+
+
+@pytest.mark.parametrize("third_look", [state(untraced_px=400.0), state(knots=1)])
+def test_a_loosened_second_look_verifies_only_on_a_complete_trace_without_a_knot(make_services, third_look):
+    looks = [state(), state(end="RETRACE"), third_look, state(), state()]
+    services = make_services(ScriptedPerception(endpoints=[[(1, 1)]], states=looks))
+    status, board = run(services, loosen_retraced_second_look=True)
+    assert status == Status.SUCCESS
+    assert services.manipulation.calls == ["separation", "partial_dilation", "separation"]
+    assert board.get(keys.CYCLE) == 2
+
+
+def test_a_second_look_that_retraced_in_a_knot_is_not_loosened_inside_verification(make_services):
+    looks = [state(), state(end="RETRACE", knots=1), state(), state()]
+    services = make_services(ScriptedPerception(endpoints=[[(1, 1)]], states=looks))
+    status, board = run(services, loosen_retraced_second_look=True)
+    assert status == Status.SUCCESS
+    assert services.manipulation.calls == ["separation", "separation"]
+    assert board.get(keys.CYCLE) == 2
+
+
 def test_the_paper_verifies_on_any_trace_that_reaches_an_end(make_services):
     services = make_services(ScriptedPerception(endpoints=[[(1, 1)]], states=[state(untraced_px=400.0)]))
     config = load_config(overrides={"perception": {"verify_whole_trace": False}})
