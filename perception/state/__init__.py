@@ -98,7 +98,7 @@ def estimate_from_trace(
             crossings,
             knots[0],
             mask,
-            kept=[visit.index for visit in report.cancelled],
+            kept=report.kept_visits,
             depth_m=depth_m,
             workspace=workspace,
             requirements=grasp_requirements,

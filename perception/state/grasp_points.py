@@ -203,7 +203,7 @@ def near_knot_grasp_points(state: CableState, mask: np.ndarray, *, requirements:
         state.crossings,
         state.grasp.knot,
         mask,
-        kept=[visit.index for visit in state.topology.cancelled],
+        kept=state.topology.kept_visits,
         requirements=requirements,
         stretch_px=RETRACE_SPAN_SEPARATIONS * requirements.min_separation_px,
     )

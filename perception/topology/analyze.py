@@ -37,6 +37,11 @@ class TopologyReport:
     crossing_count_simplified: int | None
     elapsed_s: float
 
+    @property
+    def kept_visits(self) -> list[int]:
+        """Indices, into the code passed in, of the visits that cancellation kept."""
+        return [visit.index for visit in self.cancelled]
+
 
 def analyze(code: Iterable[Any], *, time_limit_s: float = 2.0) -> TopologyReport:
     """Analyse an open cable's extended Gauss code, read from one end to the other.

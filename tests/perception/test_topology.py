@@ -11,7 +11,6 @@ import spherogram
 
 from perception.topology import (
     Visit,
-    analyze,
     cancel_crossings,
     close_over,
     code_from_pd,
@@ -24,6 +23,13 @@ from perception.topology import (
     paper_knot_rule,
     pd_code,
 )
+from perception.topology import analyze as analyze_within
+
+UNHURRIED_S = 60.0  # a verdict test must not turn "unknown" on a loaded machine; the time limit has tests of its own
+
+
+def analyze(code, *, time_limit_s: float = UNHURRIED_S):
+    return analyze_within(code, time_limit_s=time_limit_s)
 
 
 # ---------------------------------------------------------------- helpers
