@@ -28,7 +28,8 @@ def draw_state(image: np.ndarray, state) -> np.ndarray:
         centre = tuple(int(round(v)) for v in coverage.skipped_xy)
         cv2.drawMarker(picture, centre, _SKIPPED_BGR, cv2.MARKER_DIAMOND, 18, 2)
     topology = state.topology
-    caption = f"end {state.trace.end.name} | {len({c.crossing_id for c in state.crossings})} crossings | {topology.status}"
+    end = f"{state.trace.end.name} (by length)" if getattr(state, "end_by_length", False) else state.trace.end.name
+    caption = f"end {end} | {len({c.crossing_id for c in state.crossings})} crossings | {topology.status}"
     if topology.name:
         caption += f" ({topology.name})"
     if coverage is not None and coverage.untraced_px:

@@ -71,6 +71,7 @@ class SessionRecord:
             overlay=str(path.relative_to(self.folder)),
             trace_points=len(state.trace.points),
             trace_end=state.trace.end.name,
+            end_by_length=bool(state.end_by_length),
             crossings=len(state.crossings),
             untraced_px=round(float(state.coverage.untraced_px), 1),
             length_fraction=None if state.coverage.length_fraction is None else round(float(state.coverage.length_fraction), 3),

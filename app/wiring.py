@@ -64,6 +64,7 @@ class CablePerception:
             other_end_retry=self.other_end_retry,
             grasp_requirements=self.requirements,
             cable_length_px=self.cable_length_px,
+            retrace_spanning_cable_is_end=self.config.perception.retrace_spanning_cable_is_end,
         )
 
 

@@ -43,7 +43,13 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 RESULTS = Path(__file__).resolve().parent / "results"
 FIRST_SEED = 2000
-OURS_PERCEPTION = {"tracer": "learned", "knot_rule": "invariants", "retry_from_other_end": True, "verify_whole_trace": True}
+OURS_PERCEPTION = {
+    "tracer": "learned",
+    "knot_rule": "invariants",
+    "retry_from_other_end": True,
+    "verify_whole_trace": True,
+    "retrace_spanning_cable_is_end": False,
+}
 SESSION_CHOICES = (
     "escalate_repeated_dilations",
     "seek_hidden_endpoints",
@@ -86,13 +92,23 @@ SYSTEMS = {  # name: (config overrides, what the report says it is)
         {"perception": OURS_PERCEPTION, "session": _session(*SPREADING_CHOICES, "loosen_retraced_second_look")},
         "ours_spreading, and verification's second look, if it retraced without showing a knot, gets a partial dilation and a third look that verifies in its place",
     ),
+    "ours_end_by_length": (
+        {"perception": {**OURS_PERCEPTION, "retrace_spanning_cable_is_end": True}, "session": _session(*SPREADING_CHOICES, "loosen_retraced_second_look")},
+        "ours_loosened_verify, and a trace that retraced after following all the cable in view, about its length, reached the far end (which lies against another strand)",
+    ),
     "ours_one_end": (
         {"perception": {**OURS_PERCEPTION, "retry_from_other_end": False}, "session": _session()},
         "ours without tracing again from the other end (one trace per look, as the paper)",
     ),
     "baseline": (
         {
-            "perception": {"tracer": "analytic", "knot_rule": "heuristic", "retry_from_other_end": False, "verify_whole_trace": False},
+            "perception": {
+                "tracer": "analytic",
+                "knot_rule": "heuristic",
+                "retry_from_other_end": False,
+                "verify_whole_trace": False,
+                "retrace_spanning_cable_is_end": False,
+            },
             "session": _session(),
         },
         "analytic tracer, the paper's heuristic knot rule, one trace per look, untangled on any trace that reaches an end",

@@ -43,6 +43,7 @@ perception:
   knot_rule: invariants   # exact (knot invariants of the closure) or the paper's heuristic rule alone
   retry_from_other_end: true   # a trace that runs back on itself, or reaches an end far shorter than cable.length_m or leaving visible cable untraced, is traced again from the other endpoint (not in the paper)
   verify_whole_trace: true     # "untangled" only on a trace that left no visible cable untraced and, end to end, about measures cable.length_m; a trace that skipped cable gets a perturbation there (not in the paper)
+  retrace_spanning_cable_is_end: false  # a trace that retraced after following all the cable in view, 0.95-1.05 of cable.length_m, reached the far end, which lies against another strand (not in the paper; BENCHMARKS.md: ours_end_by_length)
   step_px: 12.0
   max_steps: 500
   topology_time_limit_s: 2.0

@@ -79,6 +79,7 @@ class PerceptionConfig:
     knot_rule: str = choice("invariants", "heuristic")
     retry_from_other_end: bool
     verify_whole_trace: bool
+    retrace_spanning_cable_is_end: bool
     step_px: float = bounded(4.0, 40.0)
     max_steps: int = bounded(10, 5000)
     topology_time_limit_s: float = bounded(0.05, 60.0)

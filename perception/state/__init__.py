@@ -39,6 +39,7 @@ def estimate(
     grasp_requirements: GraspRequirements = PAPER_REQUIREMENTS,
     other_end_retry: OtherEndRetry | None = None,
     cable_length_px: float | None = None,
+    retrace_spanning_cable_is_end: bool = False,
 ) -> CableState:
     """Trace from `start_xy` ((x, y) px near an endpoint) and estimate the cable's state.
 
@@ -49,7 +50,8 @@ def estimate(
     of them (default: the paper's 30 px apart, no clearance check); `other_end_retry` when to
     trace again from another endpoint (default: never, as the paper); `cable_length_px` the
     cable's length, which a trace from end to end must about measure to count as whole (default:
-    unknown, not compared).
+    unknown, not compared); with it, `retrace_spanning_cable_is_end` takes a retrace that followed
+    all the cable in view, about its length, for one that reached the far end (`end_by_length`).
     """
     started = time.perf_counter()
     _check_depth(image, depth_m, workspace)  # before the trace, the slow part
@@ -64,6 +66,7 @@ def estimate(
         knot_rule=knot_rule,
         grasp_requirements=grasp_requirements,
         cable_length_px=cable_length_px,
+        retrace_spanning_cable_is_end=retrace_spanning_cable_is_end,
     )
     return dataclasses.replace(state, elapsed_s=time.perf_counter() - started)
 
@@ -79,8 +82,14 @@ def estimate_from_trace(
     knot_rule: str = "invariants",
     grasp_requirements: GraspRequirements = PAPER_REQUIREMENTS,
     cable_length_px: float | None = None,
+    retrace_spanning_cable_is_end: bool = False,
 ) -> CableState:
-    """The state given a trace (a tracer's, or a ground-truth one for measuring the rest alone)."""
+    """The state given a trace (a tracer's, or a ground-truth one for measuring the rest alone).
+
+    A far end that lies against another strand shows no free end, so the tracer runs on along
+    that strand and stops for a retrace; `retrace_spanning_cable_is_end` tells such a trace by its
+    coverage and length.
+    """
     started = time.perf_counter()
     _check_depth(image, depth_m, workspace)
     points = np.asarray(traced.points, np.float64)
@@ -103,8 +112,13 @@ def estimate_from_trace(
             workspace=workspace,
             requirements=grasp_requirements,
         )
-    coverage = trace_coverage(mask, points, cable_length_px=cable_length_px if traced.end is TraceEnd.ENDPOINT else None)
-    return CableState(traced, crossings, report, grasp, coverage, time.perf_counter() - started)
+    may_span = retrace_spanning_cable_is_end and traced.end is TraceEnd.RETRACE
+    measured = traced.end is TraceEnd.ENDPOINT or may_span
+    coverage = trace_coverage(mask, points, cable_length_px=cable_length_px if measured else None)
+    end_by_length = may_span and coverage.spans_cable
+    if end_by_length:
+        traced = dataclasses.replace(traced, end=TraceEnd.ENDPOINT)
+    return CableState(traced, crossings, report, grasp, coverage, time.perf_counter() - started, end_by_length)
 
 
 def default_classifier() -> OverUnderClassifier:

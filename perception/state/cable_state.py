@@ -49,3 +49,4 @@ class CableState:
     grasp: GraspPoints | None  # for the first knot in topology.knots; None when there is none
     coverage: Coverage  # how much visible cable the trace left out
     elapsed_s: float
+    end_by_length: bool = False  # the tracer retraced, but had followed all the cable, about its length: its end is the far ENDPOINT

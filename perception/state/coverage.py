@@ -23,6 +23,7 @@ from perception.learning.curves import arc_length
 MAX_UNTRACED_PX = 60.0  # whole traces of the benchmark's scenes leave 0-30 px; skipped loops 90-1600 px
 MIN_PIECE_WIDTHS = 4.0  # an untraced piece shorter than this many cable widths is a crossing's blob
 MIN_LENGTH_FRACTION = 0.95  # whole traces of the benchmark's 3 m cable measure 0.99-1.01 of it; one past a coil hidden in a knot 0.89-0.90
+MAX_LENGTH_FRACTION = 1.05  # retraces that followed all the cable in view measured 1.001-1.004 of it (D3 2001, 7 looks)
 CROWD_RADIUS_WIDTHS = 2.0  # strands this close to a trace point count as crowding it
 
 
@@ -31,6 +32,12 @@ class Coverage:
     untraced_px: float  # length of visible cable the trace did not follow, in image pixels
     skipped_xy: tuple[float, float] | None  # the untraced cable pixel farthest from the trace, else where a short trace is most crowded (None: nothing skipped)
     length_fraction: float | None = None  # the trace's length over the cable's (None: not measured)
+
+    @property
+    def spans_cable(self) -> bool:
+        """Followed all the cable in view, and measures about its length (False where the length is not measured)."""
+        measured = self.length_fraction is not None and MIN_LENGTH_FRACTION <= self.length_fraction <= MAX_LENGTH_FRACTION
+        return measured and self.untraced_px <= MAX_UNTRACED_PX
 
     @property
     def whole(self) -> bool:

@@ -33,6 +33,7 @@ def state(end="ENDPOINT", knots=0, knotted=None, untraced_px=0.0):
         ),
         grasp=None,
         coverage=SimpleNamespace(untraced_px=untraced_px, whole=untraced_px <= 60.0, skipped_xy=(5.0, 5.0) if untraced_px else None, length_fraction=None),
+        end_by_length=False,
     )
 
 

@@ -353,6 +353,22 @@ def test_a_trace_from_end_to_end_shorter_than_the_cable_is_not_whole_even_with_n
     assert state.trace.end is TraceEnd.ENDPOINT and not state.coverage.whole
 
 
+@pytest.mark.parametrize(
+    ("cable_over_trace", "points_kept", "is_end"),
+    [(1.0, slice(None), True), (1.25, slice(None), False), (1.0, np.r_[0:120, 220:400], False)],
+)
+def test_a_retrace_that_followed_all_the_cable_about_its_length_reached_the_far_end(cable_over_trace, points_kept, is_end):
+    loop, view = _loop_with_crossings()
+    length_px = float(np.linalg.norm(np.diff(loop, axis=0), axis=1).sum())
+    retraced = TraceResult(loop[points_kept], TraceEnd.RETRACE, "analytic", len(loop), 0.0)
+    kwargs = dict(classifier=ShadingStandIn(), cable_length_px=cable_over_trace * length_px)
+    state = estimate_from_trace(view.image, retraced, retrace_spanning_cable_is_end=True, **kwargs)
+    assert state.end_by_length is is_end
+    assert state.trace.end is (TraceEnd.ENDPOINT if is_end else TraceEnd.RETRACE)
+    unasked = estimate_from_trace(view.image, retraced, **kwargs)
+    assert unasked.trace.end is TraceEnd.RETRACE and not unasked.end_by_length
+
+
 def test_coverage_measures_the_cable_a_trace_skipped_and_where():
     loop, view = _loop_with_crossings()
     mask = cable_mask(view.image)
