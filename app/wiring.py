@@ -186,6 +186,7 @@ class CableManipulation:
             endpoints_px=[points[0], points[-1]],
             robot_config=self.config.robot,
             cable_length_m=self.config.cable.length_m,
+            trace_px=points if state.end_by_length else None,  # the far end lies against another strand
         )
         return self._run(plan, cancel)
 

@@ -143,20 +143,24 @@ def plan_endpoint_separation(
     endpoints_px,
     robot_config: RobotConfig,
     cable_length_m: float | None = None,
+    trace_px: np.ndarray | None = None,
 ) -> Plan | PlanFailure:
     """Pinch both ends, pull them apart and up (the hanging cable sheds loops), lay it down inside the view.
 
     The ends go to mirror points left and right of the workspace centre, as far apart as the
     reach and the view allow; with `cable_length_m` known, also short enough that the lifted
     cable never pulls taut (`SPAN_SLACK_FRACTION`). Ends that lie farther apart than that come
-    closer: the lift is what sheds the loops.
+    closer: the lift is what sheds the loops. With `trace_px` (the trace from the first end to
+    the second), each grasp lies on it, in from its end: an end lying against another strand
+    leaves the cable pixels around it no clue which strand is its own.
     """
     ends_px = np.asarray(endpoints_px, dtype=float)
     if ends_px.shape != (2, 2):
         raise ValueError(f"endpoints_px must be two pixels, shape (2, 2), got {ends_px.shape}")
+    inward = (None, None) if trace_px is None else (as_trace(trace_px), as_trace(trace_px)[::-1])
     picks = []
     for index, tip_px in enumerate(ends_px):
-        pick = _endpoint_grasp(observation, workspace, tip_px)
+        pick = _endpoint_grasp(observation, workspace, tip_px, inward[index])
         if isinstance(pick, PlanFailure):
             return PlanFailure(pick.reason, f"endpoint {index}: {pick.message}")
         picks.append(pick)
@@ -386,13 +390,22 @@ def _one_pixel(xy_px, name: str) -> np.ndarray:
     return xy
 
 
-def _endpoint_grasp(observation: Observation, workspace: Workspace, tip_px: np.ndarray) -> GraspPose | PlanFailure:
-    """Grasp `ENDPOINT_INSET_M` in from a cable tip, on the cable (the tip itself slips out of the fingers)."""
+def _endpoint_grasp(
+    observation: Observation, workspace: Workspace, tip_px: np.ndarray, inward_trace: np.ndarray | None = None
+) -> GraspPose | PlanFailure:
+    """Grasp `ENDPOINT_INSET_M` in from a cable tip, on the cable (the tip itself slips out of the fingers).
+
+    Inward is along `inward_trace` (a trace starting at the tip) if given, else toward the cable around the tip.
+    """
     tip = _one_pixel(tip_px, "an endpoint")
     if not workspace.in_image(tip)[0]:
         return PlanFailure("outside_workspace", f"endpoint {_fmt(tip, 1)} is outside the image")
-    mask = cable_mask(observation, workspace)
     inset_px = ENDPOINT_INSET_M * workspace.px_per_m
+    if inward_trace is not None:
+        arc = arc_lengths_px(inward_trace)
+        picked = _grasp_along_trace(observation, workspace, point_at_arc(inward_trace, arc, min(inset_px, arc[-1])), inward_trace, GraspMode.PINCH)
+        return picked if isinstance(picked, PlanFailure) else picked[0]
+    mask = cable_mask(observation, workspace)
     near = cable_pixels_near(mask, tip, inset_px)
     if len(near) == 0:
         return PlanFailure("degenerate_input", f"no cable within {inset_px:.0f} px of endpoint {_fmt(tip, 1)}")

@@ -268,6 +268,18 @@ def test_endpoint_separation_spreads_the_ends_inside_the_view(workspace, config,
     assert isinstance(plan.steps[-1], Home) and sum(isinstance(s, Release) for s in plan.steps) == 2
 
 
+def test_an_end_against_another_strand_is_grasped_on_its_own_cable_along_the_trace(workspace, config, observe, straight_cable):
+    own = straight_cable((0.3, 0.05), (0.0, 0.05), 0.004)
+    beside_the_end = straight_cable((-0.009, -0.15), (-0.009, 0.25), 0.004)  # touches the end at (0, 0.05)
+    observation = observe([own, beside_the_end])
+    ends_px = [_px(workspace, (0.3, 0.05)), _px(workspace, (0.0, 0.05))]
+    by_pixels = plan_endpoint_separation(observation, workspace, endpoints_px=ends_px, robot_config=config.robot)
+    assert by_pixels.parameters["left_grasp_m"][0] < -0.005  # the cable around the end is mostly the other strand
+    along = plan_endpoint_separation(observation, workspace, endpoints_px=ends_px, robot_config=config.robot, trace_px=_trace_px(workspace, own))
+    np.testing.assert_allclose(along.parameters["left_grasp_m"][:2], (0.02, 0.05), atol=0.003)  # ENDPOINT_INSET_M in, on its own cable
+    np.testing.assert_allclose(along.parameters["right_grasp_m"][:2], (0.28, 0.05), atol=0.003)
+
+
 def test_exposure_beyond_both_arms_grasps_the_last_reachable_trace_point(workspace, config, observe, straight_cable):
     cable = straight_cable((0.0, -0.2), (0.6, 0.5), 0.004)  # leaves the view by its far corner
     observation = observe([cable])
