@@ -28,6 +28,23 @@ def test_perception_settings_reach_the_estimate(monkeypatch, retry):
     assert seen["cable_length_px"] == pytest.approx(2.0 * workspace.px_per_m)  # a whole trace must measure it, retry or not
     assert seen["method"] == "analytic" and seen["knot_rule"] == "heuristic"
     assert seen["endpoints"] == [(1.0, 2.0), (3.0, 4.0)]
+    assert seen["retrace_spanning_cable_is_end"] is False
+
+
+@pytest.mark.parametrize("by_length", [False, True])
+def test_a_separation_grasps_along_the_trace_only_where_the_far_end_was_found_by_length(monkeypatch, by_length):
+    import manipulation
+    from manipulation import PlanFailure
+
+    seen = {}
+    monkeypatch.setattr(manipulation, "plan_endpoint_separation", lambda *args, **kwargs: seen.update(kwargs) or PlanFailure("no_clearance", "stub"))
+    cable = CableManipulation(load_config(), backend=SimpleNamespace(workspace=None), rng=np.random.default_rng(0), requirements=None)
+    points = np.array([[10.0, 10.0], [50.0, 10.0], [90.0, 12.0]])
+    state = SimpleNamespace(trace=SimpleNamespace(points=points, end=SimpleNamespace(name="ENDPOINT")), end_by_length=by_length)
+    with pytest.raises(JobFailed):
+        cable.separate_endpoints(observation=None, state=state, cancel=threading.Event())
+    np.testing.assert_array_equal(seen["endpoints_px"], [points[0], points[-1]])
+    assert (seen["trace_px"] is points) if by_length else (seen["trace_px"] is None)
 
 
 def test_perturbing_skipped_cable_when_nothing_was_skipped_is_refused_by_name():
