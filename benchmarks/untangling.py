@@ -96,6 +96,13 @@ SYSTEMS = {  # name: (config overrides, what the report says it is)
         {"perception": {**OURS_PERCEPTION, "retrace_spanning_cable_is_end": True}, "session": _session(*SPREADING_CHOICES, "loosen_retraced_second_look")},
         "ours_loosened_verify, and a trace that retraced after following all the cable in view, about its length, reached the far end (which lies against another strand)",
     ),
+    "ours_far_end": (
+        {
+            "perception": {**OURS_PERCEPTION, "retrace_spanning_cable_is_end": True},
+            "session": _session("escalate_repeated_dilations", "seek_hidden_endpoints", "partial_dilation_near_knot", "loosen_retraced_second_look"),
+        },
+        "ours_end_by_length without separate_on_repeated_skip (whose separation tightened a knot hidden in skipped cable in D3 2004)",
+    ),
     "ours_one_end": (
         {"perception": {**OURS_PERCEPTION, "retry_from_other_end": False}, "session": _session()},
         "ours without tracing again from the other end (one trace per look, as the paper)",
