@@ -5,7 +5,7 @@ import py_trees
 from py_trees.common import Access, Status
 
 from behaviours import keys
-from behaviours.manipulation_actions import PerturbSkippedCable, look_of
+from behaviours.manipulation_actions import PerturbSkippedCable, planned_move
 from perception.topology import knots_by_rule
 
 
@@ -70,8 +70,7 @@ class SkippedCableAgain(TraceSkippedCable):
 
     def check(self):
         skipped, because = super().check()
-        last = self.blackboard.get(keys.LAST_MOVE)
-        again = last is not None and (last.move, last.look) == (PerturbSkippedCable.move, look_of(self.blackboard.get(keys.STATE)))
+        again = planned_move(PerturbSkippedCable.move, self.blackboard.get(keys.STATE), self.blackboard.get(keys.LAST_MOVE)).repeats > 0
         return skipped and again, f"{because}, {'the same look as' if again else 'not the look of'} the last nudge of skipped cable"
 
 

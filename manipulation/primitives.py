@@ -157,7 +157,8 @@ def plan_endpoint_separation(
     ends_px = np.asarray(endpoints_px, dtype=float)
     if ends_px.shape != (2, 2):
         raise ValueError(f"endpoints_px must be two pixels, shape (2, 2), got {ends_px.shape}")
-    inward = (None, None) if trace_px is None else (as_trace(trace_px), as_trace(trace_px)[::-1])
+    trace = None if trace_px is None else as_trace(trace_px)
+    inward = (None, None) if trace is None else (trace, trace[::-1])
     picks = []
     for index, tip_px in enumerate(ends_px):
         pick = _endpoint_grasp(observation, workspace, tip_px, inward[index])

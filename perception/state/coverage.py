@@ -36,8 +36,7 @@ class Coverage:
     @property
     def spans_cable(self) -> bool:
         """Followed all the cable in view, and measures about its length (False where the length is not measured)."""
-        measured = self.length_fraction is not None and MIN_LENGTH_FRACTION <= self.length_fraction <= MAX_LENGTH_FRACTION
-        return measured and self.untraced_px <= MAX_UNTRACED_PX
+        return self.length_fraction is not None and self.length_fraction <= MAX_LENGTH_FRACTION and self.whole
 
     @property
     def whole(self) -> bool:
