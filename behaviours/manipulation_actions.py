@@ -22,6 +22,7 @@ class LastMove:
     move: str  # the primitive, or which use of it (a dilation, a nudge of skipped cable)
     look: tuple
     repeats: int  # moves of this kind executed just before it from the same look
+    in_a_row: int = 0  # moves of this kind executed just before it, from whatever looks
 
 
 def look(trace_end: str, crossings: int, status: str, genus: int | None) -> tuple:
@@ -34,10 +35,11 @@ def look_of(state) -> tuple:
 
 
 def planned_move(move: str, state, last: LastMove | None) -> LastMove:
-    """A `move` planned from `state`, counting those run just before it from the same look."""
+    """A `move` planned from `state`, counting those run just before it: from the same look, and from any."""
     seen = look_of(state)
-    repeats = last.repeats + 1 if last is not None and (last.move, last.look) == (move, seen) else 0
-    return LastMove(move, seen, repeats)
+    same_move = last is not None and last.move == move
+    repeats = last.repeats + 1 if same_move and last.look == seen else 0
+    return LastMove(move, seen, repeats, last.in_a_row + 1 if same_move else 0)
 
 
 class ManipulationAction(JobBehaviour):
@@ -150,20 +152,23 @@ class Dilate(ManipulationAction):
 
     The service is told how many times in a row this dilation already ran from a look the tree
     cannot tell from this one (`repeats`): the same move again would likely change nothing again.
+    With `count_any_look`, it is told how many ran in a row from whatever looks: a run of small
+    dilations whose looks differ a little has not loosened the knot either.
     """
 
     reads = (keys.OBSERVATION, keys.STATE, keys.LAST_MOVE)
 
-    def __init__(self, name: str, partial: bool):
+    def __init__(self, name: str, partial: bool, count_any_look: bool = False):
         super().__init__(name)
         self.partial = partial
+        self.count_any_look = count_any_look
         self.primitive = "partial_dilation" if partial else "cage_pinch_dilation"
         self._move: LastMove | None = None
 
     def inputs(self):
         observation, state = super().inputs()
         self._move = planned_move(self.primitive, state, self.blackboard.get(keys.LAST_MOVE))
-        return observation, state, self._move.repeats
+        return observation, state, self._move.in_a_row if self.count_any_look else self._move.repeats
 
     def work(self, inputs, cancel: threading.Event):
         observation, state, repeats = inputs

@@ -56,8 +56,11 @@ SESSION_CHOICES = (
     "partial_dilation_near_knot",
     "separate_on_repeated_skip",
     "loosen_retraced_second_look",
+    "escalate_partial_dilation_runs",
 )
 SPREADING_CHOICES = ("escalate_repeated_dilations", "seek_hidden_endpoints", "partial_dilation_near_knot", "separate_on_repeated_skip")
+FAR_END_CHOICES = ("escalate_repeated_dilations", "seek_hidden_endpoints", "partial_dilation_near_knot", "loosen_retraced_second_look")
+FAR_END_PERCEPTION = {**OURS_PERCEPTION, "retrace_spanning_cable_is_end": True}
 
 
 def _session(*on: str) -> dict:
@@ -93,15 +96,16 @@ SYSTEMS = {  # name: (config overrides, what the report says it is)
         "ours_spreading, and verification's second look, if it retraced without showing a knot, gets a partial dilation and a third look that verifies in its place",
     ),
     "ours_end_by_length": (
-        {"perception": {**OURS_PERCEPTION, "retrace_spanning_cable_is_end": True}, "session": _session(*SPREADING_CHOICES, "loosen_retraced_second_look")},
+        {"perception": FAR_END_PERCEPTION, "session": _session(*SPREADING_CHOICES, "loosen_retraced_second_look")},
         "ours_loosened_verify, and a trace that retraced after following all the cable in view, about its length, reached the far end (which lies against another strand)",
     ),
     "ours_far_end": (
-        {
-            "perception": {**OURS_PERCEPTION, "retrace_spanning_cable_is_end": True},
-            "session": _session("escalate_repeated_dilations", "seek_hidden_endpoints", "partial_dilation_near_knot", "loosen_retraced_second_look"),
-        },
+        {"perception": FAR_END_PERCEPTION, "session": _session(*FAR_END_CHOICES)},
         "ours_end_by_length without separate_on_repeated_skip (whose separation tightened a knot hidden in skipped cable in D3 2004)",
+    ),
+    "ours_far_end_runs": (
+        {"perception": FAR_END_PERCEPTION, "session": _session(*FAR_END_CHOICES, "escalate_partial_dilation_runs")},
+        "ours_far_end, and a partial dilation after others in a row escalates as a repeat of them, whatever the looks between (not only from the same look)",
     ),
     "ours_one_end": (
         {"perception": {**OURS_PERCEPTION, "retry_from_other_end": False}, "session": _session()},

@@ -99,6 +99,7 @@ class SessionConfig:
     partial_dilation_near_knot: bool
     separate_on_repeated_skip: bool
     loosen_retraced_second_look: bool
+    escalate_partial_dilation_runs: bool
     snapshots: str = choice("every", "changes", "none")
     out_dir: str
 

@@ -18,7 +18,8 @@ branch instead (its endpoint separation rearranges all the cable). With
 `session.loosen_retraced_second_look`, a second look that retraced without showing a knot gets a
 partial dilation and a third look, which verifies instead of the cycle ending unverified (a
 separation often leaves strands that the tracer retraces along, and the next separation does so
-again). Perception may trace a look
+again). With `session.escalate_partial_dilation_runs`, the partial dilations after a retrace
+escalate over a run of them, whatever the looks between. Perception may trace a look
 twice (`perception.retry_from_other_end`, see `perception.state.other_end`); the tree sees one trace.
 
 Each cycle ends by asking `Untangled?`; until it holds, `CycleLimit` (py_trees' Retry) runs a
@@ -129,7 +130,7 @@ def _respond_to_state(rule: str, whole_trace: bool, session: SessionConfig) -> p
         children=[
             branch("Unstick", MovesStalled("Moves Stalled?", session.stalled_moves_before_perturbing), PerturbTangle("Unsticking Perturbation")),
             branch("Expose", TraceEndedBy("Trace Left Workspace?", "EDGE"), Expose("Exposure Move")),
-            branch("Loosen", TraceEndedBy("Trace Retraced?", "RETRACE"), Dilate("Partial Dilation", partial=True)),
+            branch("Loosen", TraceEndedBy("Trace Retraced?", "RETRACE"), Dilate("Partial Dilation", partial=True, count_any_look=session.escalate_partial_dilation_runs)),
             branch("Untie", KnotFound("Knot Found?", rule), Dilate("Cage-Pinch Dilation", partial=False)),
             *(look_at_skipped if whole_trace else []),
             _verify("Verify", rule, whole_trace, loosen),

@@ -258,6 +258,16 @@ def test_a_dilation_from_an_unchanged_look_is_told_it_repeats_until_another_move
     assert board.get(keys.LAST_MOVE) is None  # the separation that verified is no dilation to repeat
 
 
+@pytest.mark.parametrize("runs, told", [(False, [0, 0, 0, 0]), (True, [0, 1, 2, 0])])
+def test_partial_dilations_from_changing_looks_count_as_repeats_only_with_the_run_rule(make_services, runs, told):
+    looks = [state(end="RETRACE"), state(end="RETRACE", knots=1), state(end="RETRACE"), state(end="EDGE"), state(end="RETRACE"), state(), state()]
+    services = make_services(ScriptedPerception(endpoints=[[(1, 1)]], states=looks))
+    status, _ = run(services, escalate_partial_dilation_runs=runs)
+    assert status == Status.SUCCESS
+    assert services.manipulation.calls == ["partial_dilation"] * 3 + ["expose", "partial_dilation", "separation"]
+    assert services.manipulation.dilation_repeats == told  # the exposure ends the run
+
+
 def test_a_missed_dilation_is_no_repeat_to_escalate(make_services):
     services = make_services(ScriptedPerception(endpoints=[[(1, 1)]], states=[state(knots=1)]))
     services.manipulation.outcome = Outcome(ok=False, reason="grasp_missed", message="no cable at the cage")
