@@ -22,7 +22,7 @@ class LastMove:
     move: str  # the primitive, or which use of it (a dilation, a nudge of skipped cable)
     look: tuple
     repeats: int  # moves of this kind executed just before it from the same look
-    in_a_row: int = 0  # moves of this kind executed just before it, from whatever looks
+    in_a_row: int  # moves of this kind executed just before it, from whatever looks
 
 
 def look(trace_end: str, crossings: int, status: str, genus: int | None) -> tuple:
