@@ -26,7 +26,7 @@ SECTIONS = [
     ("Untangling sessions: where the moves went, seeking a hidden end", "session_waste_seeking.md"),
     ("Untangling sessions: partial dilations next to the knot (ours_near_partial beside the default)", "untangling_near_partial_check.md"),
     ("Untangling sessions: where the moves went, partial dilations next to the knot", "session_waste_near_partial.md"),
-    ("Untangling sessions: the far end found by length, and two verification rules (beside the default)", "untangling_far_end_check.md"),
+    ("Untangling sessions: the far end found by length (ours_far_end, and the rules on the way to it, beside the default)", "untangling_far_end_check.md"),
 ]
 INTRO = """# Benchmarks
 
