@@ -45,7 +45,8 @@ class ManipulationService(Protocol):
     def expose(self, observation: Observation, state: Any, cancel: threading.Event) -> ActionOutcome: ...
 
     def dilate(self, observation: Observation, state: Any, partial: bool, repeats: int, cancel: threading.Event) -> ActionOutcome:
-        """Dilate `state`'s first knot; `repeats`: times this dilation just ran from a look like this one."""
+        """Dilate `state`'s first knot; `repeats`: times this dilation just ran in a row from a look like this
+        one (a partial one under `session.escalate_partial_dilation_runs`: from any look)."""
 
     def separate_endpoints(self, observation: Observation, state: Any, cancel: threading.Event) -> ActionOutcome: ...
 
