@@ -4,8 +4,9 @@
 
 Each episode is one `app.session.run_session` on a held-out scene (seeds from 2000), with ours
 (learned tracer, knot decisions from invariants, a retraced trace retried from the other end),
-the default (`ours_escalating`: ours, escalating dilations repeated from looks the tree cannot
-tell apart), ours without the retry (`ours_one_end`, the paper's single trace per look), and the
+`ours_escalating` (ours, escalating dilations repeated from looks the tree cannot tell apart),
+the default (`ours_far_end`: ours_escalating and four rules of ours on top, see SYSTEMS), ours
+without the retry (`ours_one_end`, the paper's single trace per look), and the
 baseline (analytic tracer, the paper's heuristic knot rule) on the same scenes. Success = the
 ground truth is unknotted and the tree said so; a false termination = the tree said untangled but
 the cable is knotted. Each finished episode is appended to --episodes (JSON lines) at once, and a rerun skips
@@ -77,7 +78,7 @@ SYSTEMS = {  # name: (config overrides, what the report says it is)
     ),
     "ours_escalating": (
         {"perception": OURS_PERCEPTION, "session": _session("escalate_repeated_dilations")},
-        "the default: ours, and a dilation planned from the same look as the one before wiggles (a partial one also pulls twice as far per repeat)",
+        "ours, and a dilation planned from the same look as the one before wiggles (a partial one also pulls twice as far per repeat); the default until ours_far_end was measured on D1-D3",
     ),
     "ours_seeking": (
         {"perception": OURS_PERCEPTION, "session": _session("escalate_repeated_dilations", "seek_hidden_endpoints")},
@@ -101,7 +102,7 @@ SYSTEMS = {  # name: (config overrides, what the report says it is)
     ),
     "ours_far_end": (
         {"perception": FAR_END_PERCEPTION, "session": _session(*FAR_END_CHOICES)},
-        "ours_end_by_length without separate_on_repeated_skip (whose separation tightened a knot hidden in skipped cable in D3 2004)",
+        "the default: ours_end_by_length without separate_on_repeated_skip (whose separation tightened a knot hidden in skipped cable in D3 2004); ours_escalating with a hidden end sought, partial dilations next to the knot, the loosened second look and the far end found by length",
     ),
     "ours_far_end_runs": (
         {"perception": FAR_END_PERCEPTION, "session": _session(*FAR_END_CHOICES, "escalate_partial_dilation_runs")},

@@ -21,6 +21,7 @@ pytestmark = pytest.mark.slow
 SEGMENTS = 80
 SETTLE_S = 0.5
 DATA = Path(__file__).with_name("data")
+U_LEAVING_THE_TOP_M = [(-0.15, 0.5), (-0.15, 0.0), (0.0, -0.15), (0.15, 0.0), (0.15, 0.5)]
 
 
 def _polyline(xy_m) -> np.ndarray:
@@ -30,7 +31,7 @@ def _polyline(xy_m) -> np.ndarray:
     return np.column_stack([np.interp(dense, knots, xy[:, 0]), np.interp(dense, knots, xy[:, 1])])
 
 
-def _session(tmp_path, cable_m, *, max_cycles: int = 1, segments: int = SEGMENTS):
+def _session(tmp_path, cable_m, *, max_cycles: int = 1, segments: int = SEGMENTS, **session):
     """One session on a single cable along `cable_m` (table metres: (N, 2) on the table, or (N, 3)), with its events."""
     cable_m = np.asarray(cable_m, dtype=float)
     if cable_m.shape[1] == 2:
@@ -39,7 +40,7 @@ def _session(tmp_path, cable_m, *, max_cycles: int = 1, segments: int = SEGMENTS
     config = load_config(
         overrides={
             "cable": {"segments": segments, "length_m": length_m},
-            "session": {"out_dir": str(tmp_path), "max_cycles": max_cycles, "snapshots": "none"},
+            "session": {"out_dir": str(tmp_path), "max_cycles": max_cycles, "snapshots": "none", **session},
         }
     )
     world = SimWorld.from_polylines(config, [cable_m])  # heights below the cable's radius are raised to it
@@ -54,12 +55,19 @@ def _states(events):
 
 
 def test_no_visible_endpoint_perturbs_and_looks_again(tmp_path):
-    # a U whose both ends leave the top of the view: nothing to start a trace from
-    summary, events = _session(tmp_path, [(-0.15, 0.5), (-0.15, 0.0), (0.0, -0.15), (0.15, 0.0), (0.15, 0.5)])
+    # a U whose both ends leave the top of the view: nothing to start a trace from (the paper's
+    # branch: seeking a hidden end would drag one back into view first)
+    summary, events = _session(tmp_path, U_LEAVING_THE_TOP_M, seek_hidden_endpoints=False)
     endpoints = [e for e in events if e["type"] == "endpoints"]
     assert endpoints and endpoints[0]["endpoints_px"] == []
     assert [a["primitive"] for a in summary.actions] == ["perturbation"] and summary.actions[0]["ok"]
     assert not _states(events)  # the cycle looked again instead of tracing
+
+
+def test_no_visible_endpoint_drags_cable_leaving_the_view_back_in_by_default(tmp_path):
+    summary, events = _session(tmp_path, U_LEAVING_THE_TOP_M)
+    assert [e for e in events if e["type"] == "endpoints"][0]["endpoints_px"] == []
+    assert [a["primitive"] for a in summary.actions] == ["exposure"] and summary.actions[0]["ok"]
 
 
 def test_trace_leaving_the_view_gets_an_exposure_move(tmp_path):

@@ -14,7 +14,8 @@ from hardware.workspace import Workspace
 
 @pytest.mark.parametrize("retry", [True, False])
 def test_perception_settings_reach_the_estimate(monkeypatch, retry):
-    config = load_config(overrides={"perception": {"tracer": "analytic", "knot_rule": "heuristic", "retry_from_other_end": retry},
+    config = load_config(overrides={"perception": {"tracer": "analytic", "knot_rule": "heuristic", "retry_from_other_end": retry,
+                                                    "retrace_spanning_cable_is_end": not retry},
                                     "cable": {"length_m": 2.0}})
     workspace = Workspace.from_config(config)
     seen = {}
@@ -28,7 +29,7 @@ def test_perception_settings_reach_the_estimate(monkeypatch, retry):
     assert seen["cable_length_px"] == pytest.approx(2.0 * workspace.px_per_m)  # a whole trace must measure it, retry or not
     assert seen["method"] == "analytic" and seen["knot_rule"] == "heuristic"
     assert seen["endpoints"] == [(1.0, 2.0), (3.0, 4.0)]
-    assert seen["retrace_spanning_cable_is_end"] is False
+    assert seen["retrace_spanning_cable_is_end"] is (not retry)
 
 
 @pytest.mark.parametrize("by_length", [False, True])
@@ -73,7 +74,7 @@ def test_a_repeated_partial_dilation_escalates_only_when_configured(monkeypatch,
 
     seen = {}
     monkeypatch.setattr(manipulation, "plan_cage_pinch_dilation", lambda *args, **kwargs: seen.update(kwargs) or PlanFailure("no_clearance", "stub"))
-    config = load_config(overrides={"session": {"escalate_repeated_dilations": escalate}})
+    config = load_config(overrides={"session": {"escalate_repeated_dilations": escalate, "partial_dilation_near_knot": False}})
     cable = CableManipulation(config, backend=SimpleNamespace(workspace=None), rng=np.random.default_rng(0), requirements=None)
     state = SimpleNamespace(grasp=SimpleNamespace(pinch_px=(10.0, 10.0), cage_px=(40.0, 10.0)), trace=SimpleNamespace(points=np.zeros((5, 2))))
     with pytest.raises(JobFailed):
