@@ -67,7 +67,8 @@ def test_no_visible_endpoint_perturbs_and_looks_again(tmp_path):
 def test_no_visible_endpoint_drags_cable_leaving_the_view_back_in_by_default(tmp_path):
     summary, events = _session(tmp_path, U_LEAVING_THE_TOP_M)
     assert [e for e in events if e["type"] == "endpoints"][0]["endpoints_px"] == []
-    assert [a["primitive"] for a in summary.actions] == ["exposure"] and summary.actions[0]["ok"]
+    (action,) = summary.actions  # the no-endpoint branch's move, run as an exposure from where the cable leaves
+    assert action["primitive"] == "perturbation" and action["ok"] and action["message"] == "exposure done"
 
 
 def test_trace_leaving_the_view_gets_an_exposure_move(tmp_path):
