@@ -22,11 +22,11 @@ SECTIONS = [
     ("Untangling sessions on one machine: ours beside ours_escalating", "untangling_machine_check.md"),
     ("Untangling sessions: where the moves went", "session_waste.md"),
     ("Untangling sessions: where the moves went, with repeated dilations escalated", "session_waste_escalating.md"),
-    ("Untangling sessions: seeking a hidden end (ours_seeking beside the default)", "untangling_seeking_check.md"),
+    ("Untangling sessions: seeking a hidden end (ours_seeking beside ours_escalating, the default then)", "untangling_seeking_check.md"),
     ("Untangling sessions: where the moves went, seeking a hidden end", "session_waste_seeking.md"),
-    ("Untangling sessions: partial dilations next to the knot (ours_near_partial beside the default)", "untangling_near_partial_check.md"),
+    ("Untangling sessions: partial dilations next to the knot (ours_near_partial beside ours_escalating, the default then)", "untangling_near_partial_check.md"),
     ("Untangling sessions: where the moves went, partial dilations next to the knot", "session_waste_near_partial.md"),
-    ("Untangling sessions: the far end found by length (ours_far_end, and the rules on the way to it, beside the default)", "untangling_far_end_check.md"),
+    ("Untangling sessions: the far end found by length (ours_far_end, the default, and the rules on the way to it, beside ours_escalating)", "untangling_far_end_check.md"),
 ]
 INTRO = """# Benchmarks
 

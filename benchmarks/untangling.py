@@ -102,7 +102,7 @@ SYSTEMS = {  # name: (config overrides, what the report says it is)
     ),
     "ours_far_end": (
         {"perception": FAR_END_PERCEPTION, "session": _session(*FAR_END_CHOICES)},
-        "the default: ours_end_by_length without separate_on_repeated_skip (whose separation tightened a knot hidden in skipped cable in D3 2004); ours_escalating with a hidden end sought, partial dilations next to the knot, the loosened second look and the far end found by length",
+        "the default: ours_escalating, with a hidden end sought, partial dilations next to the knot, the loosened second look and the far end found by length (ours_end_by_length without separate_on_repeated_skip, whose separation tightened a knot hidden in skipped cable in D3 2004)",
     ),
     "ours_far_end_runs": (
         {"perception": FAR_END_PERCEPTION, "session": _session(*FAR_END_CHOICES, "escalate_partial_dilation_runs")},
