@@ -60,7 +60,7 @@ session:
   partial_dilation_near_knot: true     # a partial dilation (after a retrace) grasps within two gripper separations of the knot, not at the most graspable point of the whole stretch, which can lie out on a free loop (not in the paper; BENCHMARKS.md: ours_near_partial, and ours_far_end, the default)
   separate_on_repeated_skip: false     # a trace that skipped cable, on the look the last nudge of skipped cable left as it was, gets the endpoint separation and second look of verification instead of another nudge (not in the paper; BENCHMARKS.md: inside ours_end_by_length, where it cost D3 2004 a success)
   loosen_retraced_second_look: true    # verification's second look, if it retraced without showing a knot, gets a partial dilation and a third look that verifies in its place (not in the paper; BENCHMARKS.md: ours_loosened_verify, and ours_far_end, the default)
-  escalate_partial_dilation_runs: false  # with escalate_repeated_dilations: a partial dilation after others in a row, whatever the looks between, escalates as a repeat of them (not in the paper; BENCHMARKS.md: ours_far_end_runs, run only on the default's two losses)
+  escalate_partial_dilation_runs: false  # with escalate_repeated_dilations: a partial dilation after others in a row, whatever the looks between, escalates as a repeat of them (not in the paper; BENCHMARKS.md: ours_far_end_runs, 8/10 on D3 2000-2009 against the default's 9/10)
   snapshots: changes
   out_dir: runs
 yumi:                    # the real workcell; unused in simulation
