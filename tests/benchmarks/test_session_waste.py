@@ -1,10 +1,12 @@
 """The waste report finds a move repeated on a look that showed no change, and nothing else."""
 import json
+from dataclasses import asdict
 
 import cv2
 import numpy as np
 
 from benchmarks.session_waste import session_waste, system_of
+from config import load_config
 
 
 def _record(folder, looks_and_moves, *, blank_look=False):
@@ -56,6 +58,11 @@ def test_a_session_is_named_by_its_settings_and_one_from_before_a_setting_counts
     assert system_of({"perception": learned, "session": {}}) == "ours"
     assert system_of({"perception": learned, "session": {"escalate_repeated_dilations": True}}) == "ours_escalating"
     assert system_of({"perception": {**learned, "tracer": "analytic"}, "session": {}}) == "other"
+
+
+def test_the_shipped_defaults_are_the_system_the_benchmarks_call_the_default():
+    # README and the SYSTEMS descriptions report ours_far_end's numbers as the default's
+    assert system_of(asdict(load_config())) == "ours_far_end"
 
 
 def test_whether_the_look_after_a_blind_perturbation_found_an_endpoint_is_counted_by_its_aim(tmp_path):
