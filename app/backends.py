@@ -4,8 +4,10 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 from config import AppConfig
+from config.schema import FaultsConfig
 from hardware.interfaces import BimanualRobot, Camera
 from hardware.workspace import Workspace
 
@@ -29,6 +31,7 @@ class Backend:
     workspace: Workspace
     ground_truth: Callable[[], KnotTruth | None]  # None where no ground truth exists (the real robot)
     close: Callable[[], None]
+    faults: Any = None  # hardware.sim.faults.FaultLog where faults are injected (config `faults:`), for the session record
 
 
 def make_backend(config: AppConfig, printer=print) -> Backend:
@@ -52,18 +55,25 @@ def _sim_backend(config: AppConfig, printer) -> Backend:
     scene = valid.scene
     sim = make_sim_backend(scene_config(scene, config), valid.world, seed=seed)
     printer(f"scene: {scene.description} (closure: {', '.join(scene.expected)})")
-    return backend_from_sim(sim)
+    return backend_from_sim(sim, config.faults, seed)
 
 
-def backend_from_sim(sim) -> Backend:
-    """A session backend over a simulated workcell (`hardware.sim.backend.SimBackend`), any world in it."""
+def backend_from_sim(sim, faults: FaultsConfig | None = None, seed: int = 0) -> Backend:
+    """A session backend over a simulated workcell (`hardware.sim.backend.SimBackend`), any world in it.
+
+    With `faults` at any rate above 0, the camera and robot inject them (seeded by `seed`, the session's).
+    """
+    from hardware.sim.faults import any_faults, with_faults
     from hardware.sim.ground_truth import ground_truth
 
     def knot_truth() -> KnotTruth:
         truth = ground_truth(sim.world, sim.workspace)
         return KnotTruth(tuple(cable.knot_name for cable in truth.cables), not any(cable.knotted for cable in truth.cables))
 
-    return Backend(sim.camera, sim.robot, sim.workspace, knot_truth, sim.robot.close)
+    if faults is None or not any_faults(faults):
+        return Backend(sim.camera, sim.robot, sim.workspace, knot_truth, sim.robot.close)
+    camera, robot, log = with_faults(sim.camera, sim.robot, sim.world, faults, seed)
+    return Backend(camera, robot, sim.workspace, knot_truth, robot.close, faults=log)
 
 
 def _yumi_backend(config: AppConfig) -> Backend:

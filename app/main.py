@@ -1,7 +1,8 @@
 """Run one session: `python app/main.py [--tree untangle] [--backend sim|yumi] [--scene D1 --seed 0] ...`.
 
 Exit code 0 only when the session ends untangled (or, for other trees, succeeds), 1 otherwise, 2 on bad
-input, 130 / 143 when stopped by SIGINT / SIGTERM (`app.stopping`).
+input, 74 when the session record could not be written (a full disk: the session stops), 130 / 143
+when stopped by SIGINT / SIGTERM (`app.stopping`).
 """
 
 from __future__ import annotations
@@ -15,10 +16,15 @@ if __package__ in (None, ""):
 
 from config import ConfigError, load_config  # noqa: E402
 
+EXIT_RECORD_FAILED = 74  # EX_IOERR of sysexits.h
+
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(description="Run a cable untangling session (simulation by default).")
-    parser.add_argument("--tree", help="tree to run: untangle (ours, the default) or handloom (the paper's flowchart alone)")
+    parser.add_argument(
+        "--tree",
+        help="tree to run: untangle (ours, the default), handloom (the paper's flowchart alone), inspect, tie-knot, or a tree file path.xml",
+    )
     parser.add_argument("--backend", choices=("sim", "yumi"), help="hardware backend (default: sim)")
     parser.add_argument("--scene", help="simulated scene tier, e.g. D1, D2, D3, C1, A2 (sim only)")
     parser.add_argument("--seed", type=int, help="scene and action seed")
@@ -55,13 +61,30 @@ def main(argv: list[str] | None = None) -> int:
         print(f"configuration error: {error}", file=sys.stderr)
         return 2
     from app.backends import SessionSetupError
-    from app.session import run_session
+    from app.session import RECORD_FAILED, run_session
     from app.stopping import StopRequests
-    from behaviours.trees import TREE_FACTORIES
+    from behaviours.trees import TREE_FACTORIES, create_tree, is_tree_file
+    from behaviours.trees.from_xml import TreeFileError, load_tree_file
+    from manipulation.demonstration import DemonstrationError
 
-    if config.session.tree not in TREE_FACTORIES:
-        print(f"unknown tree {config.session.tree!r}: choose one of {', '.join(sorted(TREE_FACTORIES))}", file=sys.stderr)
+    if is_tree_file(config.session.tree):
+        try:
+            load_tree_file(config.session.tree, config)  # a bad file stops here, before any record or motion
+        except TreeFileError as error:
+            print(f"tree file error: {error}", file=sys.stderr)
+            return 2
+    elif config.session.tree not in TREE_FACTORIES:
+        print(
+            f"unknown tree {config.session.tree!r}: choose one of {', '.join(sorted(TREE_FACTORIES))}, or a tree file (.xml)",
+            file=sys.stderr,
+        )
         return 2
+    else:
+        try:
+            create_tree(config.session.tree, config)  # a bad demonstration file stops here, before any record or motion
+        except DemonstrationError as error:
+            print(f"demonstration file error: {error}", file=sys.stderr)
+            return 2
 
     stops = StopRequests()
     stops.install()
@@ -77,6 +100,9 @@ def main(argv: list[str] | None = None) -> int:
         f"{summary.ground_truth_unknotted} | actions: {len(summary.actions)} | robot {summary.robot_seconds / 60:.1f} min "
         f"| wall {summary.wall_seconds:.0f} s\nrecord: {summary.folder}"
     )
+    if summary.result == RECORD_FAILED:
+        print(f"session stopped: its record could not be written: {summary.failure_message}", file=sys.stderr)
+        return EXIT_RECORD_FAILED
     if stops.exit_code is not None:
         return stops.exit_code
     return 0 if summary.untangled else 1

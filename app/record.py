@@ -12,8 +12,10 @@ Layout of one session folder:
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import enum
+import errno
 import json
 import os
 import sys
@@ -23,16 +25,20 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from behaviours.services import RecordWriteError
 from hardware.interfaces import Observation
 
 
 class SessionRecord:
+    """Every write either lands or raises `RecordWriteError` naming the file and why (a full disk is never ignored)."""
+
     def __init__(self, folder: Path):
         self.folder = folder
-        for sub in ("observations", "overlays"):
-            (folder / sub).mkdir(parents=True, exist_ok=True)
-        self._events = open(folder / "events.jsonl", "a", buffering=1)
-        self._snapshots = open(folder / "snapshots.txt", "a", buffering=1)
+        with _writing(folder):
+            for sub in ("observations", "overlays"):
+                (folder / sub).mkdir(parents=True, exist_ok=True)
+            self._events = open(folder / "events.jsonl", "a", buffering=1)
+            self._snapshots = open(folder / "snapshots.txt", "a", buffering=1)
         self._started = time.monotonic()
         self._captures = 0
         self._overlays = 0
@@ -49,17 +55,19 @@ class SessionRecord:
 
     def event(self, event_type: str, **fields) -> None:
         entry = {"t_wall_s": round(time.monotonic() - self._started, 4), "type": event_type, **fields}
-        self._events.write(json.dumps(entry, default=_jsonable) + "\n")
+        with _writing(self.folder / "events.jsonl"):
+            self._events.write(json.dumps(entry, default=_jsonable) + "\n")
 
     def snapshot(self, text: str, tick: int) -> None:
-        self._snapshots.write(f"--- tick {tick} ---\n{text}\n")
+        with _writing(self.folder / "snapshots.txt"):
+            self._snapshots.write(f"--- tick {tick} ---\n{text}\n")
 
     def save_observation(self, observation: Observation) -> None:
         self._captures += 1
         name = f"{self._captures:03d}"
-        cv2.imwrite(str(self.folder / "observations" / f"{name}.png"), observation.image)
+        _write_image(self.folder / "observations" / f"{name}.png", observation.image)
         depth_mm = np.clip(np.nan_to_num(observation.depth_m) * 1000.0, 0, 65535).astype(np.uint16)
-        cv2.imwrite(str(self.folder / "observations" / f"{name}_depth_mm.png"), depth_mm)
+        _write_image(self.folder / "observations" / f"{name}_depth_mm.png", depth_mm)
         self.event("observation", capture=self._captures, timestamp_s=observation.timestamp_s)
 
     def save_state(self, observation: Observation, state) -> None:
@@ -67,13 +75,14 @@ class SessionRecord:
 
         self._overlays += 1
         path = self.folder / "overlays" / f"{self._overlays:03d}.png"
-        cv2.imwrite(str(path), draw_state(observation.image, state))
+        _write_image(path, draw_state(observation.image, state))
         topology = state.topology
         self.event(
             "state",
             overlay=str(path.relative_to(self.folder)),
             trace_points=len(state.trace.points),
             trace_end=state.trace.end.name,
+            trace_min_confidence=round(state.trace.min_confidence, 3),
             end_by_length=bool(state.end_by_length),
             crossings=len(state.crossings),
             untraced_px=round(float(state.coverage.untraced_px), 1),
@@ -82,23 +91,44 @@ class SessionRecord:
         )
 
     def save_picture(self, name: str, picture: np.ndarray) -> Path:
-        path = self.folder / name
-        cv2.imwrite(str(path), picture)
-        return path
+        return _write_image(self.folder / name, picture)
 
     def write_json(self, name: str, data) -> Path:
         return write_json_atomically(self.folder / name, data)
 
     def close(self) -> None:
-        self._events.close()
-        self._snapshots.close()
+        with _writing(self.folder):
+            self._events.close()
+            self._snapshots.close()
+
+
+@contextlib.contextmanager
+def _writing(path: Path):
+    try:
+        yield
+    except OSError as error:
+        if isinstance(error, RecordWriteError):
+            raise
+        raise RecordWriteError(error.errno, f"cannot write the session record at {path}: {error.strerror or error}") from error
+
+
+def _write_image(path: Path, image: np.ndarray) -> Path:
+    """cv2.imwrite only returns False on a full disk; this raises instead."""
+    with _writing(path):
+        if not cv2.imwrite(str(path), image):
+            raise OSError(errno.EIO, "the image could not be written (is the disk full?)")
+    return path
 
 
 def write_json_atomically(path: Path, data) -> Path:
     """Whole or not at all: a process killed while writing leaves the old file (or none), never half of one."""
     partial = path.with_name(f".{path.name}.partial")
-    partial.write_text(json.dumps(data, indent=2, default=_jsonable) + "\n")
-    os.replace(partial, path)
+    with _writing(path):
+        try:
+            partial.write_text(json.dumps(data, indent=2, default=_jsonable) + "\n")
+            os.replace(partial, path)
+        finally:
+            partial.unlink(missing_ok=True)
     return path
 
 

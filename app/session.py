@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import asdict, dataclass
+from pathlib import Path
 
 import py_trees
 from py_trees.common import Status
@@ -14,14 +16,17 @@ from app.wiring import make_services
 from behaviours import keys
 from behaviours.display import ascii_snapshot, render_tree_picture
 from behaviours.failures import FailureKind, FailureReason
+from behaviours.services import RecordWriteError
 from behaviours.ticking import tick_until_done
-from behaviours.trees import create_tree
+from behaviours.trees import create_tree, is_tree_file
 from config import AppConfig
+
+RECORD_FAILED = "record/write_failed"  # the result of a session whose record could not be written
 
 
 @dataclass(frozen=True)
 class SessionSummary:
-    untangled: bool  # what the tree concluded
+    untangled: bool  # what the tree concluded: the tree succeeded (untangling trees: untangled; inspect: every cable at its adapter)
     ground_truth_unknotted: bool | None  # from the simulator's 3D state; None on the real robot
     ground_truth_closures: list | None  # each cable's knot type at the end ("0_1", "6_3", "3_1#6_3"; None if unnamed)
     result: str  # "success" or the typed failure reason "kind/code"
@@ -29,7 +34,10 @@ class SessionSummary:
     actions: list
     cycles: int
     robot_seconds: float
-    session_seconds: float
+    session_seconds: float  # robot seconds plus compute as the session clock charged it
+    compute_clock: str  # "modelled" (a fixed cost per call, config compute_costs) or "measured" (wall time)
+    charged_compute_seconds: float
+    measured_compute_seconds: float  # what the same calls took here, whichever clock charged them
     wall_seconds: float
     tree: str
     backend: str
@@ -41,7 +49,8 @@ class SessionSummary:
 def run_session(config: AppConfig, *, step_mode: bool = False, printer=print, backend: Backend | None = None) -> SessionSummary:
     """Run `config.session`'s tree to its end; `backend` replaces the one the config names (a prepared world)."""
     session = config.session
-    label = f"{session.tree}_{session.backend}_{session.scene}_s{session.seed}"
+    tree_label = Path(session.tree).stem if is_tree_file(session.tree) else session.tree  # a tree file by its name, not its path
+    label = f"{tree_label}_{session.backend}_{session.scene}_s{session.seed}"
     started = time.monotonic()
     backend = backend or make_backend(config, printer=printer)  # a SessionSetupError here leaves no record behind
     record = SessionRecord.create(session.out_dir, label)
@@ -66,14 +75,24 @@ def run_session(config: AppConfig, *, step_mode: bool = False, printer=print, ba
         reason = FailureReason(FailureKind.CANCELLED, "interrupted", str(stop) or "stopped by the user", "session")
         py_trees.blackboard.Blackboard.set(keys.FAILURE, reason)
         record.event("failure", **reason.to_json())
+    except RecordWriteError as error:  # stopped as for Ctrl-C; whatever of the record can still be written is
+        status = Status.FAILURE
+        py_trees.blackboard.Blackboard.set(keys.FAILURE, FailureReason(FailureKind.RECORD, "write_failed", str(error), "session"))
+        printer(f"session stopped: {error}")
     finally:
         services.close()
     summary = _summarise(config, backend, services, record, status, started)
-    record.save_picture("tree.png", render_tree_picture(tree.root))
-    record.write_json("summary.json", asdict(summary))
-    record.event("session_end", **{k: v for k, v in asdict(summary).items() if k != "actions"})
-    record.close()
-    backend.close()
+    try:
+        record.save_picture("tree.png", render_tree_picture(tree.root))
+        record.write_json("summary.json", asdict(summary))
+        record.event("session_end", **{k: v for k, v in asdict(summary).items() if k != "actions"})
+        record.close()
+    except RecordWriteError as error:
+        if summary.result != RECORD_FAILED:  # a session whose end is not on disk failed to record, whatever it did
+            printer(f"the session's end could not be recorded: {error}")
+            summary = dataclasses.replace(summary, untangled=False, result=RECORD_FAILED, failure_message=str(error))
+    finally:
+        backend.close()
     return summary
 
 
@@ -117,7 +136,7 @@ def _wait_for_key() -> None:
 
 def _summarise(config, backend: Backend, services, record, status, started) -> SessionSummary:
     board = py_trees.blackboard.Blackboard
-    untangled = bool(board.get(keys.UNTANGLED)) and status == Status.SUCCESS
+    untangled = status == Status.SUCCESS  # an untangling tree succeeds only once `Untangled?` holds
     failure = board.get(keys.FAILURE) if board.exists(keys.FAILURE) else None
     if untangled:
         result, message = "success", None
@@ -136,6 +155,9 @@ def _summarise(config, backend: Backend, services, record, status, started) -> S
         cycles=int(board.get(keys.CYCLE)),
         robot_seconds=float(services.robot.robot_seconds),
         session_seconds=float(services.clock.seconds),
+        compute_clock=config.session.compute_clock,
+        charged_compute_seconds=float(services.clock.compute_seconds),
+        measured_compute_seconds=float(services.clock.measured_compute_seconds),
         wall_seconds=float(time.monotonic() - started),
         tree=config.session.tree,
         backend=config.session.backend,

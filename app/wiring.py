@@ -2,7 +2,11 @@
 
 from __future__ import annotations
 
+import contextlib
+import dataclasses
 import threading
+import time
+from collections.abc import Callable
 
 import numpy as np
 
@@ -18,20 +22,19 @@ _GRASP_SEPARATION_MARGIN = 1.2  # cage and pinch points this much farther apart 
 
 
 def make_services(config: AppConfig, backend: Backend, record) -> Services:
-    import torch
-
-    # batch-1 steps of these small networks are fastest on one thread; more threads spin-wait
-    # against the ticking thread and the simulator and made a trace tens of times slower
-    torch.set_num_threads(1)
     rng = np.random.default_rng(config.session.seed)
     requirements = grasp_requirements(config.robot, backend.workspace)  # one reachable-pixel image for both
+    costs = config.compute_costs if config.session.compute_clock == "modelled" else None
+    clock = SessionClock(backend.robot, costs, on_charge=lambda **charge: record.event("compute", **charge))
+    if backend.faults is not None:  # the simulated cell's injected faults, in the record as they happen
+        backend.faults.listen(lambda fault: record.event("fault_injected", fault=fault.fault, detail=fault.detail))
     return Services(
         camera=backend.camera,
         robot=backend.robot,
-        perception=CablePerception(config, backend.workspace, requirements),
-        manipulation=CableManipulation(config, backend, rng, requirements),
+        perception=CablePerception(config, backend.workspace, requirements, adapters_px=adapter_positions(backend)),
+        manipulation=CableManipulation(config, backend, rng, requirements, clock),
         record=record,
-        clock=SessionClock(backend.robot),
+        clock=clock,
         rng=rng,
     )
 
@@ -39,9 +42,10 @@ def make_services(config: AppConfig, backend: Backend, record) -> Services:
 class CablePerception:
     """The perception pipeline as the behaviours call it, with this session's settings and robot."""
 
-    def __init__(self, config: AppConfig, workspace: Workspace, requirements):
+    def __init__(self, config: AppConfig, workspace: Workspace, requirements, adapters_px: Callable[[], tuple] = lambda: ()):
         self.config, self.workspace, self.requirements = config, workspace, requirements
         self.cable_length_px = config.cable.length_m * workspace.px_per_m
+        self.adapters_px = adapters_px  # the adapters' (x, y) now, as the backend knows them (`adapter_positions`)
 
     def detect_endpoints(self, observation: Observation):
         from perception.endpoints import detect_endpoints
@@ -78,6 +82,47 @@ class CablePerception:
             max_steps=perception.max_steps,
         )
 
+    def adapters(self, observation: Observation):
+        return self.adapters_px()
+
+    def inspect(self, observation: Observation, ends_xy, adapters_xy):
+        from perception.inspection import free_ends, inspect_cables
+
+        perception = self.config.perception
+        starts = free_ends(list(ends_xy), list(adapters_xy))
+        return inspect_cables(
+            observation.image,
+            starts,
+            list(adapters_xy),
+            method=perception.tracer,
+            step_px=perception.step_px,
+            max_steps=perception.max_steps,
+        )
+
+
+def adapter_positions(backend: Backend) -> Callable[[], tuple[tuple[float, float], ...]]:
+    """Where the adapters are, as the backend knows them: in simulation each cable's thick (adapter) vertices, in pixels.
+
+    The real cell has no source of them yet (a config list or a detector), nor has a simulated camera behind injected faults:
+    there, none, and the inspection tree stops with `precondition/no_adapters`.
+    """
+    from hardware.sim.camera import SimCamera
+
+    if not isinstance(backend.camera, SimCamera):
+        return lambda: ()
+    world, workspace = backend.camera.world, backend.workspace
+
+    def positions() -> tuple[tuple[float, float], ...]:
+        found = []
+        for index in range(world.cable_count):
+            thick = world.cable_radius_profile_m(index) > world.cable_radius_m
+            if thick.any():
+                x, y = workspace.table_to_pixel(world.cable_points_m(index)[thick].mean(axis=0))[0]
+                found.append((float(x), float(y)))
+        return tuple(found)
+
+    return positions
+
 
 def grasp_requirements(robot_config: RobotConfig, workspace: Workspace):
     """What this robot's grippers need of grasp points, in the camera's pixels: distance, room, reach."""
@@ -103,63 +148,73 @@ def _reachable_pixels(workspace: Workspace) -> np.ndarray:
 class CableManipulation:
     """Plans the move a behaviour asks for from the latest look, refuses a plan that cannot be made, executes the rest."""
 
-    def __init__(self, config: AppConfig, backend: Backend, rng: np.random.Generator, requirements):
-        self.config, self.backend, self.rng, self.requirements = config, backend, rng, requirements
+    def __init__(self, config: AppConfig, backend: Backend, rng: np.random.Generator, requirements, clock: SessionClock):
+        self.config, self.backend, self.rng, self.requirements, self.clock = config, backend, rng, requirements, clock
+
+    @contextlib.contextmanager
+    def _planning(self):
+        """Charges the planning inside to the session clock (a refused plan too), never the motion after it."""
+        started, started_cpu = time.perf_counter(), time.thread_time()
+        try:
+            yield
+        finally:
+            self.clock.add_compute("plan", time.perf_counter() - started, cpu_s=time.thread_time() - started_cpu)
 
     def perturb_anywhere(self, observation: Observation, cancel: threading.Event):
         from manipulation import plan_perturbation
         from perception.endpoints import cable_mask
 
-        rows, cols = np.nonzero(cable_mask(observation.image))
-        if len(rows) == 0:
-            raise JobFailed(FailureKind.PRECONDITION, "no_cable", "no cable in view to perturb: it left the workspace")
-        pick = self.rng.integers(len(rows))
-        near_px = float(cols[pick]), float(rows[pick])
-        return self._run(
-            plan_perturbation(observation, self.backend.workspace, endpoint_px=near_px, rng=self.rng, robot_config=self.config.robot),
-            cancel,
-        )
+        with self._planning():
+            rows, cols = np.nonzero(cable_mask(observation.image))
+            if len(rows) == 0:
+                raise JobFailed(FailureKind.PRECONDITION, "no_cable", "no cable in view to perturb: it left the workspace")
+            pick = self.rng.integers(len(rows))
+            near_px = float(cols[pick]), float(rows[pick])
+            plan = plan_perturbation(observation, self.backend.workspace, endpoint_px=near_px, rng=self.rng, robot_config=self.config.robot)
+        return self._run(plan, cancel)
 
     def perturb_at(self, observation: Observation, grasp_px, cancel: threading.Event):
         from manipulation import plan_perturbation
 
-        return self._run(
-            plan_perturbation(observation, self.backend.workspace, grasp_px=grasp_px, rng=self.rng, robot_config=self.config.robot), cancel
-        )
+        with self._planning():
+            plan = plan_perturbation(observation, self.backend.workspace, grasp_px=grasp_px, rng=self.rng, robot_config=self.config.robot)
+        return self._run(plan, cancel)
 
     def perturb_near_trace(self, observation: Observation, state, near_px, cancel: threading.Event):
         from manipulation import plan_perturbation
         from perception.endpoints import cable_mask
         from perception.state.grasp_points import nearest_graspable
 
-        grasp_px = nearest_graspable(
-            state.trace.points, state.crossings, cable_mask(observation.image), near_px, requirements=self.requirements
-        )
-        if grasp_px is None:
-            raise JobFailed(FailureKind.PRECONDITION, "no_grasp_points", "no point on the trace has room for the pinch")
-        plan = plan_perturbation(
-            observation,
-            self.backend.workspace,
-            grasp_px=grasp_px,
-            trace_px=state.trace.points,
-            rng=self.rng,
-            robot_config=self.config.robot,
-        )
+        with self._planning():
+            grasp_px = nearest_graspable(
+                state.trace.points, state.crossings, cable_mask(observation.image), near_px, requirements=self.requirements
+            )
+            if grasp_px is None:
+                raise JobFailed(FailureKind.PRECONDITION, "no_grasp_points", "no point on the trace has room for the pinch")
+            plan = plan_perturbation(
+                observation,
+                self.backend.workspace,
+                grasp_px=grasp_px,
+                trace_px=state.trace.points,
+                rng=self.rng,
+                robot_config=self.config.robot,
+            )
         return self._run(plan, cancel)
 
     def expose(self, observation: Observation, exit_px, trace_px, cancel: threading.Event):
         from manipulation import plan_exposure
 
-        return self._run(
-            plan_exposure(observation, self.backend.workspace, exit_px=exit_px, robot_config=self.config.robot, trace_px=trace_px), cancel
-        )
+        with self._planning():
+            plan = plan_exposure(observation, self.backend.workspace, exit_px=exit_px, robot_config=self.config.robot, trace_px=trace_px)
+        return self._run(plan, cancel)
 
     def pull_end_off_strand(self, observation: Observation, end, cancel: threading.Event):
         from manipulation import plan_touching_end_pull
 
-        plan = plan_touching_end_pull(
-            observation, self.backend.workspace, end_px=end.xy, stem_direction=end.stem_direction, robot_config=self.config.robot
-        )
+        with self._planning():
+            plan = plan_touching_end_pull(
+                observation, self.backend.workspace, end_px=end.xy, stem_direction=end.stem_direction, robot_config=self.config.robot
+            )
         return self._run(plan, cancel)
 
     def dilate(
@@ -175,18 +230,19 @@ class CableManipulation:
     ):
         from manipulation import plan_cage_pinch_dilation
 
-        pinch_px, cage_px = self._dilation_grasps(observation, state, partial, near_knot)
-        plan = plan_cage_pinch_dilation(
-            observation,
-            self.backend.workspace,
-            pinch_px=pinch_px,
-            cage_px=cage_px,
-            trace_px=state.trace.points,
-            robot_config=self.config.robot,
-            partial=partial,
-            partial_pull_m=partial_pull_m,
-            wiggle=wiggle,
-        )
+        with self._planning():
+            pinch_px, cage_px = self._dilation_grasps(observation, state, partial, near_knot)
+            plan = plan_cage_pinch_dilation(
+                observation,
+                self.backend.workspace,
+                pinch_px=pinch_px,
+                cage_px=cage_px,
+                trace_px=state.trace.points,
+                robot_config=self.config.robot,
+                partial=partial,
+                partial_pull_m=partial_pull_m,
+                wiggle=wiggle,
+            )
         return self._run(plan, cancel)
 
     def _dilation_grasps(self, observation: Observation, state, partial: bool, near_knot: bool):
@@ -216,14 +272,41 @@ class CableManipulation:
             raise JobFailed(
                 FailureKind.PRECONDITION, "one_endpoint", f"the trace ended by {state.trace.end.name}, not at the other endpoint"
             )
-        plan = plan_endpoint_separation(
-            observation,
-            self.backend.workspace,
-            endpoints_px=[points[0], points[-1]],
-            robot_config=self.config.robot,
-            cable_length_m=self.config.cable.length_m,
-            trace_px=points if state.end_by_length else None,
-        )
+        with self._planning():
+            plan = plan_endpoint_separation(
+                observation,
+                self.backend.workspace,
+                endpoints_px=[points[0], points[-1]],
+                robot_config=self.config.robot,
+                cable_length_m=self.config.cable.length_m,
+                trace_px=points if state.end_by_length else None,
+            )
+        return self._run(plan, cancel)
+
+    def map_action(self, state, action, *, by: str):
+        """A demonstration action on `state`'s trace, in this camera's scale; a trace that cannot hold its pick is a precondition failure."""
+        from manipulation.demonstration_mapping import map_action
+
+        positions = [c.trace_index + c.t for c in state.crossings]
+        try:
+            return map_action(state.trace.points, positions, action, px_per_m=self.backend.workspace.px_per_m, by=by)
+        except ValueError as error:
+            raise JobFailed(FailureKind.PRECONDITION, "action_not_on_trace", str(error)) from None
+
+    def pick_and_place(self, observation: Observation, state, mapped, cancel: threading.Event):
+        """The demonstrated arm carries the pick at the demonstrated height (the robot's lift height, for this move)."""
+        from manipulation import plan_pick_and_place
+
+        with self._planning():
+            plan = plan_pick_and_place(
+                observation,
+                self.backend.workspace,
+                pick_px=mapped.pick_px,
+                place_px=mapped.place_px,
+                robot_config=dataclasses.replace(self.config.robot, lift_height_m=mapped.lift_m),
+                arm=mapped.arm,
+                trace_px=state.trace.points,
+            )
         return self._run(plan, cancel)
 
     def _run(self, plan, cancel: threading.Event):

@@ -10,7 +10,9 @@ from behaviours.manipulation_actions import planned_move
 from perception.topology import knots_by_rule
 
 
-class _Check(py_trees.behaviour.Behaviour):
+class Condition(py_trees.behaviour.Behaviour):
+    """A check of the blackboard that answers at once: SUCCESS when `check()` holds, its reason as feedback."""
+
     reads: tuple[str, ...] = (keys.STATE,)
 
     def __init__(self, name: str):
@@ -28,7 +30,7 @@ class _Check(py_trees.behaviour.Behaviour):
         raise NotImplementedError
 
 
-class TraceEndedBy(_Check):
+class TraceEndedBy(Condition):
     """The latest trace stopped for `end` (EDGE: it left the workspace; RETRACE: it looped in a knot)."""
 
     def __init__(self, name: str, end: str):
@@ -40,7 +42,7 @@ class TraceEndedBy(_Check):
         return got == self.end, f"trace ended by {got}"
 
 
-class FarEndByLength(_Check):
+class FarEndByLength(Condition):
     """The trace retraced after following all the cable in view, about its length (`end_by_length`).
 
     A far end lying against another strand shows no free end: the tracer runs on along that
@@ -55,7 +57,7 @@ class FarEndByLength(_Check):
         return bool(state.end_by_length), f"trace ended by {state.trace.end.name}, {measured}"
 
 
-class KnotFound(_Check):
+class KnotFound(Condition):
     """A knot by `rule`: "invariants" (the closure's knot invariants) or "heuristic" (the paper's crossing cancellation)."""
 
     def __init__(self, name: str, rule: str):
@@ -68,7 +70,7 @@ class KnotFound(_Check):
         return bool(found), f"{len(found)} knot(s) by {self.rule}, closure {topology.status}"
 
 
-class TraceSkippedCable(_Check):
+class TraceSkippedCable(Condition):
     """The trace reached an end but left visible cable untraced: a knot may lie in what it skipped."""
 
     def check(self):
@@ -77,7 +79,7 @@ class TraceSkippedCable(_Check):
         return skipped, f"{state.coverage.untraced_px:.0f} px of cable untraced"
 
 
-class UntracedCableInView(_Check):
+class UntracedCableInView(Condition):
     """What the trace skipped lies in view; else the trace measured short of the cable, a coil hidden among its strands."""
 
     def check(self):
@@ -85,7 +87,7 @@ class UntracedCableInView(_Check):
         return untraced_px > 0, f"{untraced_px:.0f} px of cable untraced"
 
 
-class NoKnotOnCompleteTrace(_Check):
+class NoKnotOnCompleteTrace(Condition):
     """Untangled only when the cable was traced end to end and no knot is seen on it (`no_knot_seen`).
 
     With `whole_trace`, the trace must also have left no visible cable untraced; without it (the
@@ -107,7 +109,7 @@ class NoKnotOnCompleteTrace(_Check):
         ), f"complete trace: {complete}{untraced}, closure {state.topology.status}"
 
 
-class RetracedWithoutKnot(_Check):
+class RetracedWithoutKnot(Condition):
     """The trace retraced, and what it traced before that shows no knot: loosening may let it through."""
 
     def __init__(self, name: str, rule: str):
@@ -129,7 +131,7 @@ def no_knot_seen(topology, rule: str) -> bool:
     return not topology.heuristic_knots
 
 
-class SameLookAsLast(_Check):
+class SameLookAsLast(Condition):
     """The last move was `move`, planned from a look the tree cannot tell from this one.
 
     The same move again would likely change nothing again; the tree escalates it instead.
@@ -146,7 +148,7 @@ class SameLookAsLast(_Check):
         return repeats > 0, f"{repeats} {self.move}(s) in a row from this look"
 
 
-class MovesStalled(_Check):
+class MovesStalled(Condition):
     """The last `limit` moves left the cable as it was: the next look would lead to the same move."""
 
     reads = (keys.STALLED,)
@@ -160,7 +162,7 @@ class MovesStalled(_Check):
         return stalled >= self.limit, f"{stalled} stalled moves in a row (limit {self.limit})"
 
 
-class IsUntangled(_Check):
+class IsUntangled(Condition):
     reads = (keys.UNTANGLED,)
 
     def check(self):

@@ -17,9 +17,11 @@ class FailureKind(enum.Enum):
     CANCELLED = "cancelled"  # pre-empted by the tree
     TIME_LIMIT = "time_limit"  # the session ran out of time
     CYCLE_LIMIT = "cycle_limit"  # the session used all its cycles (session.max_cycles)
+    RECORD = "record"  # the session record could not be written (a full disk): the session stopped
 
 
 SESSION_ENDING_CODES = frozenset({"no_cable"})  # no cable in view: no move can bring it back, so no cycle can help
+ARMS_STOPPED_CODES = frozenset({"protective_stop"})  # the controller latched a stop: the arms move again only after a reset
 
 
 @dataclass(frozen=True)

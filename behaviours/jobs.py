@@ -16,6 +16,7 @@ from py_trees.common import Access, Status
 
 from behaviours import keys
 from behaviours.failures import FailureKind, report_failure
+from behaviours.services import RecordWriteError
 
 
 class JobFailed(Exception):
@@ -64,6 +65,8 @@ class JobBehaviour(py_trees.behaviour.Behaviour):
             return self.finish(self._future.result())
         if isinstance(error, JobFailed):
             return self.fail(error.kind, error.code, str(error))
+        if isinstance(error, RecordWriteError):  # no branch can mend it: the session ends (app.session)
+            raise error
         return self.fail(self.unexpected_error_kind, type(error).__name__, str(error))
 
     def terminate(self, new_status: Status) -> None:

@@ -12,8 +12,9 @@ from dataclasses import dataclass
 from py_trees.common import Status
 
 from behaviours import keys
-from behaviours.failures import FailureKind
+from behaviours.failures import ARMS_STOPPED_CODES, FailureKind, FailureReason
 from behaviours.jobs import JobBehaviour, JobFailed
+from hardware.interfaces import HardwareError
 from manipulation import escalated_partial_pull_m
 
 REFUSALS = (FailureKind.PLANNING, FailureKind.PRECONDITION)  # the robot never moved: same look, same refusal
@@ -52,12 +53,18 @@ class ManipulationAction(JobBehaviour):
 
     Moves that leave the cable as it was (refused: no valid plan, no grasp points; or run with a
     missed grasp) are counted in /stalled_moves, since the next look would lead to the same move;
-    any other outcome resets the count. An executed move sets /last_move (`executed_move()`).
+    any other outcome resets the count. An executed move sets /last_move (`executed_move()`). Each
+    entry of /actions keeps the timestamp of the look the move was planned from, so a later frame
+    no newer than it is known to show the cable before the move (`perception_actions.unusable_frame`).
     """
 
     reads = (keys.OBSERVATION, keys.STATE)
     writes = (keys.ACTIONS, keys.STALLED, keys.LAST_MOVE)
     primitive = ""
+
+    def initialise(self) -> None:
+        self._look_timestamp_s = float(self.blackboard.get(keys.OBSERVATION).timestamp_s)
+        super().initialise()
 
     def fail(self, kind: FailureKind, code: str, message: str) -> Status:
         if kind in REFUSALS:
@@ -76,6 +83,7 @@ class ManipulationAction(JobBehaviour):
             "message": outcome.message,
             "robot_seconds": float(outcome.robot_seconds),
             "plan": outcome.parameters,
+            "look_timestamp_s": self._look_timestamp_s,
         }
         actions = list(self.blackboard.get(keys.ACTIONS))
         actions.append(entry)
@@ -266,3 +274,39 @@ class SeparateEndpoints(ManipulationAction):
 
     def work(self, inputs, cancel: threading.Event):
         return self.services.manipulation.separate_endpoints(*inputs, cancel)
+
+
+class RecoverArms(JobBehaviour):
+    """Arms the last failure left stopped (`ARMS_STOPPED_CODES`: a latched protective stop) are reset and homed.
+
+    A failed move opens the grippers and homes where it can (`manipulation.execute`); a latched stop
+    refuses that, and the arms stay where they stopped, in the camera's view. Placed before a
+    cycle's look; each such failure is recovered from once, and with none this succeeds at once.
+    """
+
+    def __init__(self, name: str):
+        super().__init__(name)
+        self._recovered_from: FailureReason | None = None
+
+    def inputs(self) -> FailureReason | None:
+        failure = self.blackboard.get(keys.FAILURE) if self.blackboard.exists(keys.FAILURE) else None
+        stopped = failure is not None and failure.code in ARMS_STOPPED_CODES and failure is not self._recovered_from
+        return failure if stopped else None
+
+    def work(self, stopped_by: FailureReason | None, cancel: threading.Event) -> FailureReason | None:
+        if stopped_by is not None:
+            try:
+                self.services.robot.reset()
+                self.services.robot.home()
+            except HardwareError as error:
+                raise JobFailed(FailureKind.EXECUTION, error.reason, f"recovering from {stopped_by.code}: {error}") from None
+        return stopped_by
+
+    def finish(self, stopped_by: FailureReason | None) -> Status:
+        if stopped_by is None:
+            self.feedback_message = "arms ready"
+            return Status.SUCCESS
+        self._recovered_from = stopped_by
+        self.services.record.event("arms_recovered", behaviour=self.name, after=stopped_by.code, failed_in=stopped_by.behaviour)
+        self.feedback_message = f"reset and homed after {stopped_by.code} in '{stopped_by.behaviour}'"
+        return Status.SUCCESS

@@ -14,7 +14,16 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from config import ComputeCostsConfig
 from hardware.interfaces import BimanualRobot, Camera, Observation
+
+
+class RecordWriteError(OSError):
+    """The session record could not be written (a full disk, a lost mount): the session must stop.
+
+    A robot that goes on moving without its record leaves nobody able to say what it did, so no
+    behaviour turns this into a failed branch; it ends the session.
+    """
 
 
 class ActionOutcome(Protocol):
@@ -37,6 +46,12 @@ class PerceptionService(Protocol):
 
     def estimate(self, observation: Observation, start_xy, endpoints_xy, *, knot_rule: str, retry_from_other_end: bool) -> Any:
         """A `perception.state.CableState` (trace, crossings, topology, grasp points for the first knot by `knot_rule`)."""
+
+    def adapters(self, observation: Observation) -> Sequence[tuple[float, float]]:
+        """(x, y) of each cable's adapter, the ports an inspection traces to; empty where the workcell knows none."""
+
+    def inspect(self, observation: Observation, ends_xy, adapters_xy) -> Sequence[Any]:
+        """A `perception.inspection.InspectionResult` per free end among `ends_xy` (an end at an adapter is not one)."""
 
 
 class ManipulationService(Protocol):
@@ -75,23 +90,67 @@ class ManipulationService(Protocol):
 
     def separate_endpoints(self, observation: Observation, state: Any, cancel: threading.Event) -> ActionOutcome: ...
 
+    def map_action(self, state: Any, action: Any, *, by: str) -> Any:
+        """Where a `manipulation.demonstration.DemonstrationAction` picks and places on `state`'s trace (a `MappedAction`)."""
+
+    def pick_and_place(self, observation: Observation, state: Any, mapped: Any, cancel: threading.Event) -> ActionOutcome:
+        """Pick at a `MappedAction`'s pick (along `state`'s trace), carry it at its lift height, put it down at its place."""
+
 
 class SessionClock:
-    """Session time as a robot would spend it: robot motion plus the time spent computing."""
+    """Session time as a robot would spend it: robot motion plus the time spent computing.
 
-    def __init__(self, robot: BimanualRobot):
-        self._robot = robot
-        self._compute_s = 0.0
+    With `costs` (the modelled clock) each perception and planning call is charged a fixed cost
+    from the table, so a seeded session takes the same course however busy the machine is; without
+    (the measured clock) it is charged the wall time it took. Measured compute is kept either way,
+    and `on_charge(**fields)` hears of every call (the session record's "compute" events).
+    """
+
+    def __init__(self, robot: BimanualRobot, costs: ComputeCostsConfig | None = None, on_charge=None):
+        self._robot, self._costs, self._on_charge = robot, costs, on_charge
+        self._charged_s = 0.0
+        self._measured_s = 0.0
         self._lock = threading.Lock()
 
-    def add_compute(self, seconds: float) -> None:
+    def add_compute(self, call: str, measured_s: float, *, cpu_s: float | None = None, trace_steps: int = 0) -> float:
+        """Charge one call (`call` names its row in the cost table, `cpu_s` its thread's CPU time); returns the seconds charged."""
+        charged = measured_s if self._costs is None else modelled_cost(self._costs, call, trace_steps)
         with self._lock:
-            self._compute_s += seconds
+            self._charged_s += charged
+            self._measured_s += measured_s
+        if self._on_charge is not None:
+            self._on_charge(call=call, measured_s=measured_s, cpu_s=cpu_s, charged_s=charged, trace_steps=trace_steps)
+        return charged
+
+    @property
+    def modelled(self) -> bool:
+        return self._costs is not None
+
+    @property
+    def measured_compute_seconds(self) -> float:
+        with self._lock:
+            return self._measured_s
+
+    @property
+    def compute_seconds(self) -> float:
+        with self._lock:
+            return self._charged_s
 
     @property
     def seconds(self) -> float:
         with self._lock:
-            return self._robot.robot_seconds + self._compute_s
+            return self._robot.robot_seconds + self._charged_s
+
+
+COMPUTE_CALLS = ("detect_endpoints", "find_hidden_ends", "estimate", "plan")
+
+
+def modelled_cost(costs: ComputeCostsConfig, call: str, trace_steps: int = 0) -> float:
+    """A call's cost on the modelled clock: its fixed cost, and per traced step for an estimate."""
+    if call not in COMPUTE_CALLS:
+        raise ValueError(f"no modelled cost for compute call {call!r}; calls: {', '.join(COMPUTE_CALLS)}")
+    fixed = getattr(costs, f"{call}_s")
+    return fixed + costs.estimate_per_trace_step_s * trace_steps if call == "estimate" else fixed
 
 
 @dataclass

@@ -16,10 +16,16 @@ SECTIONS = [  # (title, result files: the first as the section's body, any furth
     ("Simulated workcell: speed", ["sim_speed.md"]),
     ("Simulated workcell: scene generation", ["scene_generation.md"]),
     ("Learned models: held-out accuracy and speed", ["learning_eval.md"]),
-    ("Tracing", ["tracing.md", ("Image-border buffer", "tracing_edge.md")]),
+    ("Tracing", ["tracing.md", ("Image-border buffer", "tracing_edge.md"), ("Speed inside the library", "trace_speed.md")]),
     ("Cable state: over/under, knot detection, endpoints, time", ["perception_state.md"]),
+    ("Multi-cable inspection", ["inspection.md"]),
     ("Manipulation primitives", ["manipulation.md"]),
-    ("Untangling sessions at the paper's 15-minute limit", ["untangling.md"]),
+    ("Untangling sessions, test set (never used to choose a rule)", ["untangling_test.md"]),
+    ("Untangling sessions, development set, at the paper's 15-minute limit", ["untangling.md"]),
+    ("Untangling sweep on a local Ray", ["sweep.md"]),
+    ("Session clock: the modelled compute costs", ["compute_costs.md"]),
+    ("Reliability: injected faults", ["faults.md"]),
+    ("Reliability: 50 sessions in one process", ["soak.md"]),
     ("Untangling sessions: where the moves went", ["session_waste.md"]),
 ]
 INTRO = """# Benchmarks

@@ -1,59 +1,61 @@
 """Untangling benchmark: whole sessions of the untangling tree in simulation, per tier.
 
-    .venv/bin/python benchmarks/untangling.py --tiers D1 D2 D3 --episodes 15 --workers 2
+    .venv/bin/python benchmarks/untangling.py --set test --tiers D1 D2 D3 --workers 2
 
-Each episode is one `app.session.run_session` on a held-out scene (seeds from 2000), once per
-system on the same scenes. A system is a preset name (`benchmarks/presets.py`): `untangle` is the
-shipped defaults (ours), any other name N is `config/presets/N.yaml` (`baseline`: the paper's
-flowchart and knot rule, the analytic tracer). `--presets` picks them (default: untangle
-baseline). Success = the ground truth is unknotted and the tree said so; a false termination = the
-tree said untangled but the cable is knotted. Each finished episode is appended to --episodes-file
-(JSON lines) at once, and a rerun skips the episodes already there, so an interrupted run loses
-nothing; the table in --results is built from that file. Session records go to
-`--out/<preset>/`, so each record says by its folder which system ran it (`--recover` and
-`benchmarks/session_waste.py` read it from there).
+Each episode is one `app.session.run_session` on a held-out scene, once per system on the same
+scenes. The scenes are a seed set of `benchmarks/seed_sets.yaml`: `development` (rules are chosen
+on it) or `test` (never used to choose anything). A system is a preset name
+(`benchmarks/presets.py`): `untangle` is the shipped defaults (ours), any other name N is
+`config/presets/N.yaml` (`baseline`: the paper's flowchart and knot rule, the analytic tracer).
+`--presets` picks them (default: untangle baseline). Success = the ground truth is unknotted and
+the tree said so; a false termination = the tree said untangled but the cable is knotted.
 
-Carry-over: the cap only stops a session, it changes no decision before that, and sessions are
-deterministic under the pinned versions (constraints.txt) on one machine. Not across machines:
-the same session on another CPU drifts in the last digits of the physics and then takes other
-decisions (D2 seed 2000: 0.4796 robot minutes on one machine, 0.4776 on another), so each episode
-records its `machine`. Nor under load: the session clock counts compute as wall time, and the
-knot invariants have a wall-clock limit (a look whose analysis runs out reads "unknown"), so run
-nothing heavy beside a benchmark; --workers up to the core count. An episode that ended on its own
-under a lower cap (any result but the time limit), on this machine, is that session at every
-higher cap too; it is copied to the higher cap, marked with `carried_from_minutes`, instead of
-being run again. `--no-carry-over` runs everything.
+Episodes run as Ray tasks (`benchmarks/sweep.py`): on a local Ray of `--workers` CPUs, or on a
+cluster with `--address`. Each finished episode is appended to the set's episodes file (JSON
+lines) at once, and a rerun skips the episodes already there, so an interrupted run loses
+nothing; an episode whose run failed twice is recorded as an error, and a rerun tries it again
+(the latest row of an episode is the one reported). Session records go to `--out/<preset>/`, so
+each record says by its folder which system ran it (`--recover` and `benchmarks/session_waste.py`
+read it from there).
 
-An episode whose run raises is reported by name and left out of the episodes file (a rerun tries
-it again); the others go on, and the run exits non-zero.
+Repeatability: sessions run on the modelled compute clock (`session.compute_clock`), so an
+episode takes the same course however busy the machine is, and the knot invariants' budget is CPU
+time, not wall time. What remains: the physics' last digits differ between CPUs (D2 seed 2000:
+0.4796 robot minutes on one machine, 0.4776 on another), and then the course drifts, so each
+episode records its `machine`; and a session cut by its time limit in the middle of a move stops
+that move at a point that depends on thread timing (the action list up to it is the same).
+
+Carry-over: an episode that ended on its own under a lower cap (any result but the time limit),
+on this machine, is that session at every higher cap too; it is copied to the higher cap, marked
+with `carried_from_minutes`, instead of being run again. `--no-carry-over` runs everything.
 """
-
-from __future__ import annotations
 
 import argparse
 import json
 import platform
 import sys
 from collections import Counter
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
-from tqdm import tqdm
+import yaml
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from benchmarks import presets  # noqa: E402
+from benchmarks import presets, report  # noqa: E402
+from benchmarks.sweep import JobError, run_sweep  # noqa: E402
 
 RESULTS = Path(__file__).resolve().parent / "results"
-FIRST_SEED = 2000
+SEED_SETS = Path(__file__).resolve().parent / "seed_sets.yaml"
 DEFAULT_PRESETS = [presets.DEFAULT, "baseline"]
+PAPER = {"D1": "80 %", "D2": "73 %", "D3": "93 %"}  # HANDLOOM's real-robot untangling success per tier
 
 OUTCOMES = {
     "success": "untied, and the tree said so",
     "false_termination": "the tree said untangled, the cable is knotted",
     "unverified": "untied, but the session ended before the tree said so",
     "not_untied": "still knotted when the session ended",
+    "error": "the episode's run failed twice (its worker raised or died); `result` says why",
 }
 
 
@@ -73,6 +75,7 @@ class Episode:
     carried_from_minutes: float | None = None  # copied from the run under this lower cap (see Carry-over)
     knots_left: int | None = None  # prime knots in the ground truth at the end (None: unnamed, or not recorded)
     machine: str | None = None  # the CPU it ran on (None: not recorded); sessions repeat exactly only on the same one
+    session_minutes: float | None = None  # on the session clock at the end (None: not recorded)
 
     @property
     def success(self) -> bool:
@@ -136,7 +139,22 @@ def episode_of(system: str, max_minutes: float, knots: int, summary: dict, machi
         failures=_failure_counts(Path(summary["folder"]) / "events.jsonl"),
         knots_left=None if closures is None or None in closures else sum(summand_count(name) for name in closures),
         machine=machine,
+        session_minutes=summary["session_seconds"] / 60.0 if "session_seconds" in summary else None,
     )
+
+
+def error_episode(system: str, tier: str, seed: int, max_minutes: float, error: JobError) -> Episode:
+    """The row of an episode whose run failed twice, so the failure is reported, not dropped."""
+    return Episode(system, tier, seed, max_minutes, "error", error.message, 0, 0, 0.0, 0.0, {}, machine=this_machine())
+
+
+def seed_set(name: str, count: int | None = None) -> list[int]:
+    """The first `count` (default: all) seeds of a set in seed_sets.yaml; ValueError for an unknown set."""
+    sets = yaml.safe_load(SEED_SETS.read_text())
+    if name not in sets:
+        raise ValueError(f"no seed set {name!r} in {SEED_SETS.name}; sets: {', '.join(sets)}")
+    first, size = int(sets[name]["first"]), int(sets[name]["count"])
+    return list(range(first, first + min(size, count if count is not None else size)))
 
 
 def _scene_knots(config) -> int:
@@ -191,19 +209,50 @@ def _groups(episodes: list[Episode], tiers: list[str]):
 
 def table(episodes: list[Episode], tiers: list[str]) -> str:
     lines = [
-        "| tier | system | success | false terminations | untied, not verified | still knotted | a knot untied | actions / episode | robot min / knot (successes) | wall s / episode | machine |",
-        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+        "| tier | system | success (95 % interval) | the paper | false terminations | untied, not verified | still knotted | run errors "
+        "| a knot untied | actions / episode | robot min / knot (successes) | wall s / episode | machine |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     for tier, system, runs in _groups(episodes, tiers):
         wins = [e for e in runs if e.success]
         per_knot = f"{sum(e.robot_minutes for e in wins) / sum(max(e.knots, 1) for e in wins):.1f}" if wins else "-"
         count = Counter(e.outcome for e in runs)
         lines.append(
-            f"| {tier} | {system} | {len(wins)}/{len(runs)} | {count['false_termination']} | {count['unverified']} | "
-            f"{count['not_untied']} | {_some_knot_untied(runs)} | {sum(e.actions for e in runs) / len(runs):.1f} | {per_knot} | "
+            f"| {tier} | {system} | {report.rate_with_interval(len(wins), len(runs))} | {PAPER.get(tier, '-')} | "
+            f"{count['false_termination']} | {count['unverified']} | {count['not_untied']} | {count['error']} | "
+            f"{_some_knot_untied(runs)} | {sum(e.actions for e in runs) / len(runs):.1f} | {per_knot} | "
             f"{sum(e.wall_seconds for e in runs) / len(runs):.0f} | {_machines(runs)} |"
         )
     return "\n".join(lines)
+
+
+def paired_table(episodes: list[Episode], tiers: list[str]) -> str:
+    """Each other system against the first (ours) on the seeds both ran: who untangled what the other did not."""
+    systems = presets.order(e.system for e in episodes)
+    if len(systems) < 2:
+        return ""
+    lines = [
+        f"| tier | {systems[0]} against | seeds both ran | only {systems[0]} untangled | only the other untangled | both | neither |",
+        "| --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    for tier in tiers:
+        ours = {e.seed: e.success for e in episodes if e.tier == tier and e.system == systems[0]}
+        for other in systems[1:]:
+            theirs = {e.seed: e.success for e in episodes if e.tier == tier and e.system == other}
+            if ours and theirs:
+                a, b, both, neither = report.paired_counts(ours, theirs)
+                lines.append(f"| {tier} | {other} | {a + b + both + neither} | {a} | {b} | {both} | {neither} |")
+    return "\n".join(lines)
+
+
+def plot(episodes: list[Episode], tiers: list[str], max_minutes: float, path: Path) -> Path | None:
+    """The share untangled against session minutes, per tier and system (episodes that recorded their minutes)."""
+    curves = {}
+    for tier, system, runs in _groups(episodes, tiers):
+        timed = [e for e in runs if e.session_minutes is not None]
+        if timed:
+            curves.setdefault(tier, {})[system] = ([e.session_minutes for e in timed if e.success], len(timed))
+    return report.plot_untangled_by_minute(curves, max_minutes, path) if curves else None
 
 
 def _machines(runs: list[Episode]) -> str:
@@ -261,20 +310,27 @@ def _append(path: Path, episodes: list[Episode]) -> None:
 
 
 def _load(path: Path) -> list[Episode]:
+    """The file's episodes, the latest row of each (a rerun of an errored episode replaces it)."""
     if not path.is_file():
         return []
-    return [Episode(**json.loads(line)) for line in path.read_text().splitlines() if line.strip()]
+    latest = {}
+    for line in path.read_text().splitlines():
+        if line.strip():
+            e = Episode(**json.loads(line))
+            latest[(e.system, e.tier, e.seed, e.max_minutes)] = e
+    return list(latest.values())
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--set", default="development", help="the seed set of seed_sets.yaml: development or test")
     parser.add_argument("--tiers", nargs="+", default=["D1", "D2", "D3"])
-    parser.add_argument("--episodes", type=int, default=15)
+    parser.add_argument("--episodes", type=int, help="the first N seeds of the set (default: all of it)")
     parser.add_argument(
         "--seeds",
         type=int,
         nargs="+",
-        help="run these seeds instead of the first --episodes (to rerun some, or split a run across machines)",
+        help="run these seeds instead of the set's (to rerun some, or split a run across machines)",
     )
     parser.add_argument(
         "--presets",
@@ -285,11 +341,12 @@ def main() -> None:
         help=f"the systems to run: {presets.DEFAULT} (the defaults) or NAME for config/presets/NAME.yaml; known: "
         f"{', '.join(presets.names())} (default: {' '.join(DEFAULT_PRESETS)})",
     )
-    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--workers", type=int, default=2, help="CPUs of the local Ray (one episode each)")
+    parser.add_argument("--address", help="a running Ray cluster to run on instead (e.g. auto, or ray://HEAD:10001)")
     parser.add_argument("--max-minutes", type=float, default=15.0)
     parser.add_argument("--out", default="runs/benchmark-untangling", help="session records go to OUT/<preset>/")
-    parser.add_argument("--results", default=str(RESULTS / "untangling.md"))
-    parser.add_argument("--episodes-file", default=str(RESULTS / "untangling_episodes.jsonl"))
+    parser.add_argument("--results", help="the table (default: results/untangling.md, or untangling_<set>.md for another set)")
+    parser.add_argument("--episodes-file", help="default: results/untangling_episodes.jsonl, or untangling_<set>_episodes.jsonl")
     parser.add_argument("--no-carry-over", action="store_true", help="run every episode, even one a lower cap already ended on its own")
     parser.add_argument("--report", action="store_true", help="run nothing; tabulate every episode in --episodes-file at this cap")
     parser.add_argument(
@@ -300,17 +357,23 @@ def main() -> None:
         help="run nothing; add the episodes of these finished session folders (under OUT/<preset>/, which names their "
         "system) that the file lacks (a run cut off before writing them), as run on this machine",
     )
-    args = parser.parse_args()
+    args = parser.parse_args(argv)
+    try:
+        set_seeds = seed_set(args.set, args.episodes)
+    except ValueError as error:
+        parser.error(str(error))
+    stem = "untangling" if args.set == "development" else f"untangling_{args.set}"
+    args.results = args.results or str(RESULTS / f"{stem}.md")
+    args.episodes_file = args.episodes_file or str(RESULTS / f"{stem}_episodes.jsonl")
     episodes_file = Path(args.episodes_file)
     if args.recover:
         _recover(args.recover, episodes_file)
         return
-    failed = []  # episodes whose run raised, named with the error
     if not args.report:
-        seeds = args.seeds or [FIRST_SEED + i for i in range(args.episodes)]
+        seeds = args.seeds or set_seeds
         wanted = {(s, t, seed) for t in args.tiers for seed in seeds for s in args.presets}
         known = _load(episodes_file)
-        done = {(e.system, e.tier, e.seed) for e in known if e.max_minutes == args.max_minutes}
+        done = {(e.system, e.tier, e.seed) for e in known if e.max_minutes == args.max_minutes and e.outcome != "error"}
         if not args.no_carry_over:
             carried = carried_over(known, wanted - done, args.max_minutes, this_machine())
             _append(episodes_file, carried)
@@ -318,17 +381,12 @@ def main() -> None:
             print(f"{len(carried)} episodes carried over from lower caps")
         # one system at a time, tiers interleaved, so a run cut short still covers every tier
         jobs = sorted(wanted - done, key=lambda job: (args.presets.index(job[0]), job[2], job[1]))
-        with ProcessPoolExecutor(max_workers=args.workers) as pool:
-            futures = {pool.submit(run_episode, s, t, seed, args.out, args.max_minutes): (s, t, seed) for s, t, seed in jobs}
-            for future in tqdm(as_completed(futures), total=len(futures), desc="episodes"):
-                try:
-                    episode = future.result()
-                except Exception as error:  # one broken episode must not lose the rows of the others
-                    system, tier, seed = futures[future]
-                    failed.append(f"{system} {tier} seed {seed}: {type(error).__name__}: {error}")
-                    tqdm.write(f"episode failed, not recorded: {failed[-1]}")
-                    continue
-                _append(episodes_file, [episode])
+        calls = [(system, tier, seed, args.out, args.max_minutes) for system, tier, seed in jobs]
+        for (system, tier, seed, *_), result in run_sweep(run_episode, calls, workers=args.workers, address=args.address, desc="episodes"):
+            if isinstance(result, JobError):
+                result = error_episode(system, tier, seed, args.max_minutes, result)
+                print(f"episode failed twice, recorded as an error: {system} {tier} seed {seed}: {result.result}")
+            _append(episodes_file, [result])
     episodes = sorted(
         (e for e in _load(episodes_file) if e.tier in args.tiers and e.max_minutes == args.max_minutes),
         key=lambda e: (e.tier, e.system, e.seed),
@@ -337,16 +395,22 @@ def main() -> None:
     present = presets.order(e.system for e in episodes)
     systems = "\n".join(f"- {_description(name)}" for name in present)
     legend = "\n".join(f"- {name}: {meaning}" for name, meaning in OUTCOMES.items())
+    picture = plot(episodes, args.tiers, args.max_minutes, Path(args.results).with_suffix(".png"))
+    shown = f"![share untangled against session minutes]({picture.relative_to(RESULTS.parent)})\n\n" if picture else ""
+    paired = paired_table(episodes, args.tiers)
     text = (
         f"Episodes: `{_command(args, present, seeds)}` (appends to {episodes_file.name}; "
-        f"`--report` rebuilds this table from it). Seeds {seeds[0] if seeds else '-'}-{seeds[-1] if seeds else '-'}; "
+        f"`--report` rebuilds this table from it). Seed set `{args.set}`: seeds {seeds[0] if seeds else '-'}-{seeds[-1] if seeds else '-'}; "
         f"sessions capped at {args.max_minutes:g} session minutes (robot time + compute).{_carried_note(episodes)}\n\n"
-        f"Systems:\n{systems}\n\n{table(episodes, args.tiers)}\n\nOutcomes:\n{legend}\n\n{failure_table(episodes, args.tiers)}\n"
+        f"Systems:\n{systems}\n\n{table(episodes, args.tiers)}\n\n"
+        f"{'Paired, on the same seeds:' + chr(10) + chr(10) + paired + chr(10) + chr(10) if paired else ''}{shown}"
+        f"Outcomes:\n{legend}\n\n{failure_table(episodes, args.tiers)}\n"
     )
     Path(args.results).write_text(text)
     print(text)
-    if failed:
-        raise SystemExit(f"{len(failed)} episode(s) raised and were not recorded:\n" + "\n".join(failed))
+    errors = [e for e in episodes if e.outcome == "error"]
+    if errors:
+        raise SystemExit(f"{len(errors)} episode(s) failed twice and are recorded as errors; a rerun tries them again")
 
 
 def _recover(folders: list[Path], episodes_file: Path) -> None:
@@ -393,9 +457,10 @@ def _description(system: str) -> str:
 
 def _command(args: argparse.Namespace, systems: list[str], seeds: list[int]) -> str:
     """The command that reproduces a report of `systems` on `seeds`, naming only what differs from the defaults."""
-    words = [".venv/bin/python benchmarks/untangling.py", "--tiers", *args.tiers]
-    if seeds == list(range(FIRST_SEED, FIRST_SEED + len(seeds))):
-        words.append(f"--episodes {len(seeds)}")
+    words = [".venv/bin/python benchmarks/untangling.py", "--set", args.set, "--tiers", *args.tiers]
+    whole = seed_set(args.set)
+    if seeds == whole[: len(seeds)]:
+        words += [] if len(seeds) == len(whole) else [f"--episodes {len(seeds)}"]
     else:
         words += ["--seeds", *map(str, seeds)]
     if systems != DEFAULT_PRESETS:
@@ -403,7 +468,8 @@ def _command(args: argparse.Namespace, systems: list[str], seeds: list[int]) -> 
     words.append(f"--max-minutes {args.max_minutes:g}")
     results, root = Path(args.results).resolve(), RESULTS.parents[1]
     episodes = Path(args.episodes_file).resolve()
-    for flag, path, default in (("--episodes-file", episodes, "untangling_episodes.jsonl"), ("--results", results, "untangling.md")):
+    stem = "untangling" if args.set == "development" else f"untangling_{args.set}"
+    for flag, path, default in (("--episodes-file", episodes, f"{stem}_episodes.jsonl"), ("--results", results, f"{stem}.md")):
         if path != RESULTS / default:
             words.append(f"{flag} {path.relative_to(root) if path.is_relative_to(root) else path}")
     return " ".join(words)

@@ -8,9 +8,10 @@ cable:
   damping: 0.02
   friction: 0.6
 sim:
-  timestep_s: 0.002      # 1-2 ms is stable; 5 ms lets edges stretch 12 %
+  timestep_s: 0.004      # with edge_impedance below, edges stretch as they did at 2 ms with MuJoCo's default [0.9, 0.95], ~1.8x faster (BENCHMARKS.md)
   settle_s: 1.5
   table_size_m: [1.8, 1.4]   # larger than the visible area, so the cable can leave the image
+  edge_impedance: [0.97, 0.995]  # solimp (dmin, dmax) of the cable's inextensible edges: harder, to hold a 4 ms step's softer solref (2 dt)
 appearance:
   cable_brightness: 225.0
   background_brightness: 18.0  # black foam
@@ -42,7 +43,7 @@ perception:
   tracer: learned
   step_px: 12.0
   max_steps: 500
-  topology_time_limit_s: 2.0
+  topology_time_limit_s: 2.0   # CPU seconds for a large diagram's knot invariants; past it the look reads "unknown" (CPU time, so load does not reach it)
 session:
   tree: untangle         # behaviours/trees: untangle (ours) or handloom (the paper's flowchart alone)
   backend: sim
@@ -51,8 +52,29 @@ session:
   max_minutes: 15.0      # the paper's limit per rollout, on the session clock (robot + compute time)
   max_cycles: 200        # a guard against cycling without acting; at 60, 15-minute sessions ran out of cycles first
   stalled_moves_before_perturbing: 2   # moves in a row that left the cable as it was (refused, grasp missed) before the untangling tree perturbs instead
+  compute_clock: modelled   # modelled: perception and planning cost compute_costs' fixed figures, so a seeded session takes the same course on a busy machine; measured: their wall time
   snapshots: changes
   out_dir: runs
+  demonstration: ""     # the tie-knot tree's demonstration file (format: handloom-demonstration/1), relative to the working directory; other trees ignore it
+compute_costs:           # the modelled clock's charges (seconds), fitted by benchmarks/compute_costs.py (BENCHMARKS.md: its command, machine and load)
+  detect_endpoints_s: 0.092
+  find_hidden_ends_s: 0.199  # one call seen: rerun the fit with sessions that look for hidden ends more often
+  estimate_s: 0.612
+  estimate_per_trace_step_s: 0.0067   # a 255-step trace of a D tier: 2.3 s an estimate
+  plan_s: 0.0055
+faults:                  # faults the simulated cell injects (hardware/sim/faults.py), seeded by session.seed; each a probability per call, 0.0 = off
+  grasp_miss: 0.0        # a grasp closes on nothing (per grasp); realistic: about 0.05
+  grasp_slip: 0.0        # a pinch lets go partway through a move (per move while pinching); realistic: about 0.03
+  cable_shift: 0.0       # the cable moves between the look and the first grasp of a move (per such grasp); realistic: about 0.05
+  cable_shift_max_m: 0.02   # how far a shift moves the cable at most (uniform in direction and distance)
+  frame_drop: 0.0        # the camera delivers no frame (per capture); realistic: about 0.02
+  frame_late: 0.0        # the camera hands over the frame before, with its old timestamp (per capture); realistic: about 0.02
+  frame_black: 0.0       # an all-black frame (per capture); realistic: about 0.01
+  frame_saturated: 0.0   # an overexposed frame, every pixel at full scale (per capture); realistic: about 0.01
+  depth_nan: 0.0         # a frame whose depth is all NaN (per capture); realistic: about 0.02
+  command_timeout: 0.0   # a move is never confirmed: MotionTimeout after robot.motion_timeout_s (per move); realistic: about 0.01
+  command_failure: 0.0   # the controller refuses a move before it starts (per move); realistic: about 0.01
+  protective_stop: 0.0   # an arm stops partway through a move and stays stopped until reset (per move); realistic: about 0.01
 yumi:                    # the real workcell; unused in simulation
   rws_url: ""            # required per cell: the IRC5's WAN address, e.g. http://192.168.1.20 (docs/yumi-cell.md)
   username: Default User

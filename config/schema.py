@@ -33,6 +33,7 @@ class SimConfig:
     timestep_s: float = bounded(0.0005, 0.004)
     settle_s: float = bounded(0.0, 30.0)
     table_size_m: tuple[float, float]
+    edge_impedance: tuple[float, float]  # MuJoCo solimp (dmin, dmax) of the cable's inextensible edges, each in (0, 1)
 
 
 @dataclass(frozen=True)
@@ -91,8 +92,40 @@ class SessionConfig:
     max_minutes: float = bounded(0.01, 600.0)
     max_cycles: int = bounded(1, 1000)
     stalled_moves_before_perturbing: int = bounded(1, 100)
+    compute_clock: str = choice("modelled", "measured")
     snapshots: str = choice("every", "changes", "none")
     out_dir: str
+    demonstration: str  # the tie-knot tree's demonstration file (config/demonstrations/); unused by other trees
+
+
+@dataclass(frozen=True)
+class ComputeCostsConfig:
+    detect_endpoints_s: float = bounded(0.0, 60.0)
+    find_hidden_ends_s: float = bounded(0.0, 60.0)
+    estimate_s: float = bounded(0.0, 60.0)
+    estimate_per_trace_step_s: float = bounded(0.0, 1.0)
+    plan_s: float = bounded(0.0, 60.0)
+
+
+@dataclass(frozen=True)
+class FaultsConfig:
+    """Faults the simulated workcell injects behind the hardware interface (`hardware/sim/faults.py`).
+
+    Each rate is a probability per call (a capture, a move, a grasp); 0.0 is off. Unused on the real cell.
+    """
+
+    grasp_miss: float = bounded(0.0, 1.0)
+    grasp_slip: float = bounded(0.0, 1.0)
+    cable_shift: float = bounded(0.0, 1.0)
+    cable_shift_max_m: float = bounded(0.0, 0.1)
+    frame_drop: float = bounded(0.0, 1.0)
+    frame_late: float = bounded(0.0, 1.0)
+    frame_black: float = bounded(0.0, 1.0)
+    frame_saturated: float = bounded(0.0, 1.0)
+    depth_nan: float = bounded(0.0, 1.0)
+    command_timeout: float = bounded(0.0, 1.0)
+    command_failure: float = bounded(0.0, 1.0)
+    protective_stop: float = bounded(0.0, 1.0)
 
 
 @dataclass(frozen=True)
@@ -138,4 +171,6 @@ class AppConfig:
     robot: RobotConfig
     perception: PerceptionConfig
     session: SessionConfig
+    compute_costs: ComputeCostsConfig
+    faults: FaultsConfig
     yumi: YumiConfig

@@ -79,6 +79,30 @@ class MotionTimeout(HardwareError):
     reason = "timeout"
 
 
+class CommandFailed(HardwareError):
+    """The controller refused or aborted a command before the arm moved."""
+
+    reason = "command_failed"
+
+
+class ProtectiveStop(HardwareError):
+    """The controller stopped the arms mid-motion (a force or collision limit); nothing moves again until `reset()`."""
+
+    reason = "protective_stop"
+
+
+class GraspSlipped(HardwareError):
+    """The cable slipped out of a pinch while the arm moved: the fingers closed on nothing."""
+
+    reason = "grasp_slipped"
+
+
+class FrameUnavailable(HardwareError):
+    """The camera delivered no frame (dropped in transfer, or none in time)."""
+
+    reason = "frame_unavailable"
+
+
 class Camera(abc.ABC):
     @abc.abstractmethod
     def capture(self) -> Observation:
@@ -111,6 +135,9 @@ class BimanualRobot(abc.ABC):
     @abc.abstractmethod
     def robot_seconds(self) -> float:
         """Robot time spent so far (motion and grasping), the figure the paper reports."""
+
+    def reset(self) -> None:  # noqa: B027 - a no-op by default: only a controller that latches stops overrides it
+        """Clear a latched `ProtectiveStop`, so the arms may move again; a no-op where none is latched."""
 
     def close(self) -> None:  # noqa: B027 - a no-op by default: only backends with connections override it
         """Release connections; safe to call twice."""

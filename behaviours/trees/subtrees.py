@@ -10,31 +10,46 @@ from collections.abc import Callable
 
 import py_trees
 from py_trees.composites import Selector, Sequence
-from py_trees.decorators import FailureIsSuccess
+from py_trees.decorators import FailureIsSuccess, Retry
 
 from behaviours.conditions import IsUntangled, MarkUntangled, MovesStalled, StartCycle, TraceEndedBy
-from behaviours.manipulation_actions import Expose, PerturbTangle, SeparateEndpoints
+from behaviours.manipulation_actions import Expose, PerturbTangle, RecoverArms, SeparateEndpoints
 from behaviours.perception_actions import Capture, DetectEndpoints, EstimateState
 from behaviours.session_limits import CycleLimit, SessionTimeLimit
 from config import SessionConfig
 
 Behaviour = py_trees.behaviour.Behaviour
 TraceBuilder = Callable[[str], EstimateState]  # a trace behaviour of the tree's perception settings, by name
+CAPTURE_ATTEMPTS = 3  # pictures a look takes before its cycle fails: a dropped or unusable frame rarely comes twice in a row
 
 
 def untangling_session(session: SessionConfig, find_endpoints: Behaviour, trace: TraceBuilder, respond: Behaviour) -> Behaviour:
     """Cycles of look, trace, respond until `Untangled?` holds, within the session's time and cycle limits.
 
-    A cycle that fails (no endpoint found, a move that failed) is followed by a fresh one; a
-    failure that no cycle can mend (no cable in view) ends the session (`CycleLimit`).
+    A cycle that fails (no endpoint found, a move that failed, no usable picture) is followed by a
+    fresh one; a failure that no cycle can mend (no cable in view) ends the session (`CycleLimit`).
+    Each cycle first recovers arms a failed move left stopped (`Recover Arms`).
     """
     cycle = Sequence(
         "Untangling Cycle",
         memory=True,
-        children=[StartCycle(), Capture("Capture"), find_endpoints, trace("Trace"), respond, IsUntangled("Untangled?")],
+        children=[
+            StartCycle(),
+            RecoverArms("Recover Arms"),
+            capture("Capture"),
+            find_endpoints,
+            trace("Trace"),
+            respond,
+            IsUntangled("Untangled?"),
+        ],
     )
     repeat = CycleLimit("Until Untangled", cycle, max_cycles=session.max_cycles)
     return SessionTimeLimit("Untangling Session", repeat, limit_s=60.0 * session.max_minutes)
+
+
+def capture(name: str) -> Behaviour:
+    """A look's picture, taken again (up to `CAPTURE_ATTEMPTS` in all) while the camera gives none or an unusable one."""
+    return Retry(f"Retry {name}", Capture(name), num_failures=CAPTURE_ATTEMPTS)
 
 
 def find_endpoints(no_endpoint: Behaviour) -> Behaviour:
@@ -60,8 +75,8 @@ def respond_to_trace(session: SessionConfig, *branches: Behaviour) -> Behaviour:
 
 
 def look_again(trace: TraceBuilder, look: str, again: str) -> list[Behaviour]:
-    """Capture `look`, find its endpoints and trace it (names "Detect Endpoints {again}", "Trace {again}")."""
-    return [Capture(look), DetectEndpoints(f"Detect Endpoints {again}"), trace(f"Trace {again}")]
+    """Capture `look` (retried as `capture`), find its endpoints and trace it (names "Detect Endpoints {again}", "Trace {again}")."""
+    return [capture(look), DetectEndpoints(f"Detect Endpoints {again}"), trace(f"Trace {again}")]
 
 
 def unstick(session: SessionConfig) -> Behaviour:

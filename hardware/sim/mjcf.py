@@ -31,9 +31,13 @@ CAGE_FRICTION = 0.02  # low, and given priority over the cable's friction, so th
 CAGE_MASS_KG = 0.02  # gravity-compensated; only its inertia against the weld matters
 
 TABLE_THICKNESS_M = 0.3  # thick, so a strand pressed into the table top is pushed back up, never out the bottom
-# Pinch and cage welds as stiff as the cable's edges (solref 2 dt) and nearly hard (impedance up to
+# Pinch and cage welds as quick as the cable's edges (solref 2 dt) and nearly hard (impedance up to
 # 0.99): MuJoCo's default soft equality let a lifted pinch sag ~1 cm under the hanging cable.
 GRIP_SOLIMP = "0.95 0.99 0.001"
+# Edge impedance rises from sim.edge_impedance's dmin to its dmax over this much stretch (MuJoCo's
+# default width). Edges' solref is 2 dt, the stiffest MuJoCo allows, so a longer step softens them;
+# a harder impedance gives that stiffness back (see config/defaults.yaml, BENCHMARKS.md).
+EDGE_IMPEDANCE_WIDTH_M = 0.001
 
 
 def cable_name(index: int) -> str:
@@ -107,9 +111,12 @@ def build_mjcf(config: AppConfig, rods: list[RodSpec], park_positions_m: dict) -
 
 def _rod_xml(index: int, rod: RodSpec, config: AppConfig) -> str:
     cable, dt = config.cable, config.sim.timestep_s
+    dmin, dmax = config.sim.edge_impedance
+    if not 0 < dmin < 1 or not 0 < dmax < 1:
+        raise ValueError(f"sim.edge_impedance must be two values in (0, 1), got {list(config.sim.edge_impedance)}")
     return f"""<flexcomp name="{cable_name(index)}" type="grid" dim="1" count="{rod.segments + 1} 1 1"
         spacing="{rod.spacing_m:.9g} 1 1" radius="{cable.radius_m}" mass="{rod.mass_kg:.9g}">
-      <edge equality="true" solref="{2 * dt:.9g} 1"/>
+      <edge equality="true" solref="{2 * dt:.9g} 1" solimp="{dmin:.9g} {dmax:.9g} {EDGE_IMPEDANCE_WIDTH_M}"/>
       <elasticity young="{cable.young_pa:.9g}" damping="{cable.damping:.9g}"/>
       <contact selfcollide="auto" friction="{cable.friction}" contype="{CABLE_BITS}" conaffinity="{CABLE_BITS}"/>
     </flexcomp>"""

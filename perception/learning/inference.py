@@ -1,13 +1,28 @@
 """Loading the committed models and running them on crops from `perception.tracing.crops`.
 
 Checkpoints are read with `torch.load(weights_only=True)`: plain tensors and containers only, so a
-checkpoint cannot run code. Models are cached per file; nothing is ever downloaded.
+checkpoint cannot run code. Models are loaded once per file and process (under a lock, so threads
+that ask at once share one load); nothing is ever downloaded.
+
+Speed lives here, not with the caller, so `perception.tracing.trace` is fast however it is called:
+- A tracer step and an over/under look (a few crops) run on one torch thread (`one_torch_thread`):
+  such small work is fastest on one, and on a busy machine more threads spin-wait for a core and
+  made a trace tens of times slower (benchmarks/results/trace_speed.md). torch's setting is per calling thread
+  (a new thread starts from the main thread's), so it is set around each call and restored, not
+  set for the process: other torch users keep theirs.
+- The tracer runs as frozen TorchScript (batch-norm folded into the convolutions) in channels-last
+  layout, about half the eager module's time per step. ONNX Runtime measured faster still, but
+  is not a dependency (see the speed notes). `TracerModel.network` stays the eager module.
 """
 
 from __future__ import annotations
 
+import copy
 import json
-from functools import lru_cache
+import threading
+import warnings
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -26,6 +41,19 @@ class CheckpointError(ValueError):
     """A model file is missing, unreadable, of another kind or of another checkpoint version."""
 
 
+@contextmanager
+def one_torch_thread() -> Iterator[None]:
+    """Run the enclosed torch work on one intra-op thread, then restore the calling thread's setting."""
+    previous = torch.get_num_threads()
+    if previous != 1:
+        torch.set_num_threads(1)
+    try:
+        yield
+    finally:
+        if previous != 1:
+            torch.set_num_threads(previous)
+
+
 class TracerModel:
     """Next-point heatmaps for tracer crops (same 64 x 64 frame as the crop)."""
 
@@ -35,17 +63,34 @@ class TracerModel:
         self.crop_px = int(spec["crop_px"])
         self.history_points = int(spec["history_points"])  # trace points the crop should be cut from
         self.step_px = float(spec["step_px"])
+        self._compiled = _compiled_tracer(self.network, self.crop_px)
 
     def predict(self, crop: TracerCrop) -> np.ndarray:
-        """(crop_px, crop_px) float32 probabilities; pixel (r, c) is crop point (x=c, y=r)."""
-        return self.predict_batch(crop.array[None])[0]
+        """(crop_px, crop_px) float32 probabilities; pixel (r, c) is crop point (x=c, y=r). One tracer step: one thread."""
+        with one_torch_thread():
+            return self.predict_batch(crop.array[None])[0]
 
     def predict_batch(self, arrays: np.ndarray) -> np.ndarray:
+        """(B, crop_px, crop_px) probabilities, on the caller's torch threads (a large batch gains from more than one)."""
         arrays = np.asarray(arrays, np.float32)
         if arrays.ndim != 4 or arrays.shape[1:] != (TRACER_CHANNELS, self.crop_px, self.crop_px):
             raise ValueError(f"tracer input must be (B, {TRACER_CHANNELS}, {self.crop_px}, {self.crop_px}), got {arrays.shape}")
+        batch = torch.from_numpy(arrays).contiguous(memory_format=torch.channels_last)
         with torch.inference_mode():
-            return torch.sigmoid(self.network(torch.from_numpy(arrays)))[:, 0].numpy()
+            return torch.sigmoid(self._compiled(batch))[:, 0].numpy()
+
+
+def _compiled_tracer(network: TracerUNet, crop_px: int) -> torch.jit.ScriptModule:
+    """The network traced and frozen in channels-last layout (same outputs as the eager module to ~1e-5).
+
+    torch marks TorchScript deprecated in favour of torch.compile, which needs a C++ compiler and
+    seconds of compilation at run time; TorchScript is what the pinned torch runs fastest here.
+    """
+    example = torch.zeros(1, TRACER_CHANNELS, crop_px, crop_px).contiguous(memory_format=torch.channels_last)
+    layout = copy.deepcopy(network).to(memory_format=torch.channels_last)
+    with warnings.catch_warnings(), one_torch_thread(), torch.inference_mode():
+        warnings.filterwarnings("ignore", category=DeprecationWarning, module=r"torch\.jit")
+        return torch.jit.freeze(torch.jit.trace(layout, example, check_trace=False).eval())
 
 
 class OverUnderModel:
@@ -61,7 +106,7 @@ class OverUnderModel:
         batch = np.asarray(batch, np.float32)
         if batch.ndim != 4 or batch.shape[1:] != (CROSSING_CHANNELS, self.crop_px, self.crop_px):
             raise ValueError(f"classifier input must be (B, {CROSSING_CHANNELS}, {self.crop_px}, {self.crop_px}), got {batch.shape}")
-        with torch.inference_mode():
+        with one_torch_thread(), torch.inference_mode():
             return torch.sigmoid(self.network(torch.from_numpy(batch))).numpy()
 
     def is_over(self, p: np.ndarray) -> np.ndarray:
@@ -74,12 +119,24 @@ class OverUnderModel:
 
 
 def load_tracer(path: str | Path | None = None) -> TracerModel:
-    """The tracer (the committed default if `path` is None), cached per resolved file."""
-    return _load(Path(path or DEFAULT_TRACER).resolve(), "tracer")
+    """The tracer (the committed default if `path` is None), loaded once per resolved file."""
+    return _loaded(Path(path or DEFAULT_TRACER).resolve(), "tracer")
 
 
 def load_overunder(path: str | Path | None = None) -> OverUnderModel:
-    return _load(Path(path or DEFAULT_OVERUNDER).resolve(), "overunder")
+    return _loaded(Path(path or DEFAULT_OVERUNDER).resolve(), "overunder")
+
+
+_LOADED: dict[tuple[Path, str], TracerModel | OverUnderModel] = {}
+_LOADING = threading.Lock()
+
+
+def _loaded(path: Path, kind: str) -> TracerModel | OverUnderModel:
+    """The cached model; the lock makes threads that ask for it at once wait for one load, not load twice."""
+    with _LOADING:
+        if (path, kind) not in _LOADED:
+            _LOADED[path, kind] = _load(path, kind)
+        return _LOADED[path, kind]
 
 
 def read_checkpoint(path: Path, kind: str) -> dict:
@@ -116,7 +173,6 @@ def _check_recorded_checksum(path: Path, kind: str) -> None:
         )
 
 
-@lru_cache(maxsize=8)
 def _load(path: Path, kind: str) -> TracerModel | OverUnderModel:
     checkpoint = read_checkpoint(path, kind)
     config = ModelConfig.from_dict(checkpoint["model_config"])

@@ -21,7 +21,7 @@ from perception.state.grasp_points import PAPER_REQUIREMENTS, GraspRequirements,
 from perception.state.other_end import OtherEndRetry, trace_with_retry
 from perception.state.overunder import OverUnderClassifier, VisitLabel, classify_crossings, correct_pair
 from perception.topology import analyze, find_self_crossings, gauss_code_from_crossings, knots_by_rule
-from perception.tracing import TraceEnd, TraceResult
+from perception.tracing import TraceEnd, TraceResult, check_trace_inputs
 from perception.tracing.stopping import MAX_STEPS, STEP_PX
 
 TOPOLOGY_TIME_LIMIT_S = 1.0  # analyze()'s budget here keeps one estimate near 1.5 s; sessions pass their config's
@@ -57,6 +57,7 @@ def estimate(
     is reported as `end_by_length`); `step_px` and `max_steps` the tracer's.
     """
     started = time.perf_counter()
+    check_trace_inputs(image, start_xy, method=method, endpoints=endpoints)  # a TraceInputError names a bad argument
     _check_depth(image, depth_m, workspace)  # before the trace, the slow part
     traced = trace_with_retry(
         image, start_xy, method=method, endpoints=endpoints, retry=other_end_retry, step_px=step_px, max_steps=max_steps

@@ -56,8 +56,7 @@ def analyze(code: Iterable[Any], *, time_limit_s: float = 2.0) -> TopologyReport
     cancelled = cancel_crossings(items)
     heuristic = paper_knot_rule(cancelled)
     if cancelled:
-        remaining_s = time_limit_s - (time.perf_counter() - started)
-        invariants = invariants_within(pd_code(closed), remaining_s)
+        invariants = invariants_within(pd_code(closed), time_limit_s)
     else:
         invariants = compute_invariants([])
     common = dict(

@@ -1,8 +1,11 @@
 """Cable tracing: an ordered pixel trace of one cable from a start pixel near one of its endpoints.
 
-`trace(image, start_xy, method=...)` validates the image, snaps the start onto the cable and runs the
-learned tracer (initialised by the analytic one, as in HANDLOOM) or the analytic tracer alone. Both
-stop by the same rules (`stopping.py`): EDGE, ENDPOINT, RETRACE or FINISHED.
+`trace(image, start_xy, method=...)` validates its arguments (a bad one is a `TraceInputError`, before
+any work), snaps the start onto the cable and runs the learned tracer (initialised by the analytic
+one, as in HANDLOOM) or the analytic tracer alone. Both stop by the same rules (`stopping.py`):
+EDGE, ENDPOINT, RETRACE or FINISHED. Each step's confidence comes with the result. Its speed (one
+torch thread, the model loaded once and compiled) is perception.learning.inference's, so it holds
+however `trace` is called.
 """
 
 from __future__ import annotations
@@ -12,8 +15,8 @@ import time
 import numpy as np
 
 from perception.tracing.analytic import trace_analytic
-from perception.tracing.image_input import prepare, snap_start
-from perception.tracing.result import TraceEnd, TraceResult
+from perception.tracing.image_input import TraceInputError, check_image, check_start, prepare, snap_start
+from perception.tracing.result import UNSURE_BELOW, TraceEnd, TraceResult
 from perception.tracing.stopping import MAX_STEPS, STEP_PX, StopRules
 
 ENDPOINT, EDGE, RETRACE, FINISHED = TraceEnd.ENDPOINT, TraceEnd.EDGE, TraceEnd.RETRACE, TraceEnd.FINISHED
@@ -33,36 +36,60 @@ def trace(
 ) -> TraceResult:
     """Trace the cable that starts near `start_xy` ((x, y) pixels) in an H x W uint8 greyscale image.
 
-        `endpoints`: known cable ends / adapters ((x, y) list); reaching one ends the trace (ENDPOINT),
-        otherwise the trace ends where no cable lies ahead. `model`: a loaded tracer model for
-        method="learned" (default: the committed checkpoint). `step_px` and `max_steps` (a session passes
+    `endpoints`: known cable ends / adapters ((x, y) list); reaching one ends the trace (ENDPOINT),
+    otherwise the trace ends where no cable lies ahead. `model`: a loaded tracer model for
+    method="learned" (default: the committed checkpoint). `step_px` and `max_steps` (a session passes
     its `perception` config's) set the stop rules; `rules` replaces them whole.
     """
-    if method not in METHODS:
-        raise ValueError(f"unknown tracing method {method!r}: choose one of {', '.join(METHODS)}")
     started = time.perf_counter()
+    known = check_trace_inputs(image, start_xy, method=method, endpoints=endpoints)
     cable = prepare(image)
     start = snap_start(cable, start_xy)
     rules = rules or StopRules(step_px=step_px, max_steps=max_steps)
-    known = _as_endpoints(endpoints)
     if method == "analytic":
         points, end, steps = trace_analytic(cable, start, rules, known)
+        confidence = np.ones(steps)
     else:
         from perception.tracing.learned import trace_learned
 
-        points, end, steps = trace_learned(cable, start, rules, known, model)
-    return TraceResult(points, end, method, steps, time.perf_counter() - started)
+        points, end, steps, confidence = trace_learned(cable, start, rules, known, model)
+    return TraceResult(points, end, method, steps, time.perf_counter() - started, confidence)
+
+
+def check_trace_inputs(image, start_xy, *, method: str = "learned", endpoints=None) -> np.ndarray | None:
+    """Refuse bad arguments with one TraceInputError naming them, before any work; the endpoints as an array."""
+    if method not in METHODS:
+        raise TraceInputError(f"unknown tracing method {method!r}: choose one of {', '.join(METHODS)}")
+    check_image(image)
+    check_start(start_xy, image.shape)
+    return _as_endpoints(endpoints)
 
 
 def _as_endpoints(endpoints) -> np.ndarray | None:
     if endpoints is None:
         return None
-    known = np.asarray(endpoints, dtype=float)
+    try:
+        known = np.asarray(endpoints, dtype=float)
+    except (TypeError, ValueError):
+        raise TraceInputError(f"endpoints must be a list of finite (x, y) pixel pairs, got {endpoints!r}") from None
     if known.size == 0:
         return None
     if known.ndim != 2 or known.shape[1] != 2 or not np.all(np.isfinite(known)):
-        raise ValueError(f"endpoints must be a list of finite (x, y) pixel pairs, got shape {known.shape}")
+        raise TraceInputError(f"endpoints must be a list of finite (x, y) pixel pairs, got shape {known.shape}")
     return known
 
 
-__all__ = ["EDGE", "ENDPOINT", "FINISHED", "METHODS", "RETRACE", "StopRules", "TraceEnd", "TraceResult", "trace"]
+__all__ = [
+    "EDGE",
+    "ENDPOINT",
+    "FINISHED",
+    "METHODS",
+    "RETRACE",
+    "UNSURE_BELOW",
+    "StopRules",
+    "TraceEnd",
+    "TraceInputError",
+    "TraceResult",
+    "check_trace_inputs",
+    "trace",
+]

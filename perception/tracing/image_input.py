@@ -7,6 +7,9 @@ peak lies inside the cable, not on its rim. Brightness is first closed (a small 
 over strand's shaded rims would otherwise cut the under strand where it passes beneath, and both
 tracers would then prefer turning onto the over strand (on the development scenes, seeds 500-505,
 the analytic tracer went from 41 to 66 of 90 traces with it).
+
+Bad arguments (`check_image`, `check_start`) are refused with one `TraceInputError` naming the
+argument, before any work; a good image with no cable near the start is a plain ValueError.
 """
 
 from __future__ import annotations
@@ -25,6 +28,10 @@ _CLOSING_KERNEL = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (5, 5))  # 3 x 3 
 _CABLE_PERCENTILE = 90.0  # of the bright (Otsu) class: the cable's lit top, robust to shading and texture
 
 
+class TraceInputError(ValueError):
+    """An argument of a trace is malformed (the image's shape or dtype, a start point, the endpoints)."""
+
+
 @dataclass(frozen=True)
 class CableImage:
     grey: np.ndarray  # (H, W) uint8
@@ -40,20 +47,41 @@ class CableImage:
 
 
 def as_greyscale(image: np.ndarray) -> np.ndarray:
-    """The (H, W) uint8 image; ValueError naming the problem for anything else."""
-    if not isinstance(image, np.ndarray):
-        raise ValueError(f"image must be a numpy array, got {type(image).__name__}")
-    if image.dtype != np.uint8:
-        raise ValueError(f"image dtype must be uint8, got {image.dtype}")
-    if image.ndim not in (2, 3) or (image.ndim == 3 and image.shape[2] != 3):
-        raise ValueError(f"image shape must be H x W or H x W x 3, got {image.shape}")
-    if image.size == 0:
-        raise ValueError(f"image is empty (shape {image.shape})")
+    """The (H, W) uint8 image (H x W x 3 with equal channels is taken as one); TraceInputError for anything else."""
+    check_image(image)
     if image.ndim == 3:
-        if not (np.array_equal(image[..., 0], image[..., 1]) and np.array_equal(image[..., 0], image[..., 2])):
-            raise ValueError(f"image shape {image.shape} has 3 unequal channels: the tracer needs greyscale (equal channels)")
         image = image[..., 0]
     return np.ascontiguousarray(image)
+
+
+def check_image(image) -> None:
+    """An H x W uint8 greyscale image (or H x W x 3 with equal channels), non-empty."""
+    if not isinstance(image, np.ndarray):
+        raise TraceInputError(f"image must be a numpy array, got {type(image).__name__}")
+    if image.ndim not in (2, 3) or (image.ndim == 3 and image.shape[2] != 3):
+        raise TraceInputError(f"image shape must be H x W (greyscale) or H x W x 3, got {image.shape}")
+    if image.size == 0:
+        raise TraceInputError(f"image is empty (shape {image.shape})")
+    if np.issubdtype(image.dtype, np.floating) and not np.all(np.isfinite(image)):
+        raise TraceInputError(f"image dtype must be uint8, got {image.dtype} with non-finite values (NaN or inf)")
+    if image.dtype != np.uint8:
+        raise TraceInputError(f"image dtype must be uint8, got {image.dtype}")
+    if image.ndim == 3 and not (np.array_equal(image[..., 0], image[..., 1]) and np.array_equal(image[..., 0], image[..., 2])):
+        raise TraceInputError(f"image shape {image.shape} has 3 unequal channels: the tracer needs greyscale (equal channels)")
+
+
+def check_start(start_xy, shape_hw: tuple[int, int]) -> np.ndarray:
+    """The start as a finite (x, y) pixel inside an image of `shape_hw`."""
+    try:
+        start = np.asarray(start_xy, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        raise TraceInputError(f"start_xy must be two finite numbers (x, y), got {start_xy!r}") from None
+    if start.shape != (2,) or not np.all(np.isfinite(start)):
+        raise TraceInputError(f"start_xy must be two finite numbers (x, y), got {start_xy!r}")
+    height, width = shape_hw[:2]
+    if not (0 <= start[0] <= width - 1 and 0 <= start[1] <= height - 1):
+        raise TraceInputError(f"start_xy ({start[0]:g}, {start[1]:g}) is outside the {width} x {height} image")
+    return start
 
 
 def prepare(image: np.ndarray) -> CableImage:
@@ -86,12 +114,7 @@ def _percentile(histogram: np.ndarray, q: float) -> float:
 
 def snap_start(cable: CableImage, start_xy, max_distance_px: float = SNAP_RADIUS_PX) -> np.ndarray:
     """The cable-centre pixel nearest `start_xy`; ValueError saying how far the cable is if too far."""
-    start = np.asarray(start_xy, dtype=float).reshape(-1)
-    height, width = cable.shape_hw
-    if start.shape != (2,) or not np.all(np.isfinite(start)):
-        raise ValueError(f"start_xy must be two finite numbers (x, y), got {start_xy!r}")
-    if not (0 <= start[0] <= width - 1 and 0 <= start[1] <= height - 1):
-        raise ValueError(f"start_xy {tuple(start)} is outside the {width} x {height} image")
+    start = check_start(start_xy, cable.shape_hw)
     rows, cols = np.nonzero(cable.mask)
     distance = np.hypot(cols - start[0], rows - start[1])
     nearest = int(np.argmin(distance))

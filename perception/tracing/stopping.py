@@ -129,6 +129,8 @@ def is_retrace(points: np.ndarray, rules: StopRules) -> bool:
     earlier = points[: len(points) - window - RETRACE_GAP_POINTS]
     if len(earlier) < 2:
         return False
+    if distances_to_polyline(points[-1:], earlier)[0] > rules.retrace_radius_px:
+        return False  # the newest point alone is clear of the earlier trace, the usual case: the rest need not be measured
     distance = distances_to_polyline(points[-window:], earlier)
     return bool(np.all(distance <= rules.retrace_radius_px))
 

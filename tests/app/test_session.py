@@ -39,7 +39,7 @@ def test_bad_config_file_is_reported_without_a_traceback(tmp_path, capsys):
 def test_unknown_tree_is_named_with_the_known_ones_before_anything_is_recorded(tmp_path, capsys):
     assert main(["--tree", "knit", "--out", str(tmp_path)]) == 2
     error = capsys.readouterr().err
-    assert "knit" in error and "handloom, untangle" in error and "Traceback" not in error
+    assert "knit" in error and "handloom, inspect, tie-knot, untangle" in error and "Traceback" not in error
     assert not list(tmp_path.iterdir())
 
 

@@ -9,6 +9,7 @@ import pytest
 import perception.state
 from app.wiring import CableManipulation, CablePerception
 from behaviours.jobs import JobFailed
+from behaviours.services import SessionClock
 from config import load_config
 from hardware.workspace import Workspace
 
@@ -43,8 +44,13 @@ def _stub_planner(monkeypatch, name):
 
 
 def _manipulation(config=None):
+    config = config or load_config()
     return CableManipulation(
-        config or load_config(), backend=SimpleNamespace(workspace=None), rng=np.random.default_rng(0), requirements=None
+        config,
+        backend=SimpleNamespace(workspace=None),
+        rng=np.random.default_rng(0),
+        requirements=None,
+        clock=SessionClock(SimpleNamespace(robot_seconds=0.0), config.compute_costs),
     )
 
 

@@ -23,7 +23,7 @@ def state(end="ENDPOINT", knots=0, knotted=None, untraced_px=0.0, end_by_length=
     """A cable state; `untraced_px` above 60 is a trace that skipped visible cable, a `length_fraction` under 0.95 a short one."""
     knotted = bool(knots) if knotted is None else knotted
     return SimpleNamespace(
-        trace=SimpleNamespace(points=np.zeros((10, 2)), end=End[end]),
+        trace=SimpleNamespace(points=np.zeros((10, 2)), end=End[end], steps=10),
         crossings=(),
         topology=SimpleNamespace(
             knots=tuple(range(knots)),
@@ -55,11 +55,26 @@ class Outcome:
 class FakeRobot:
     def __init__(self):
         self.robot_seconds = 0.0
+        self.recoveries = []  # "reset" and "home", in the order the tree asked for them
+
+    def reset(self):
+        self.recoveries.append("reset")
+
+    def home(self):
+        self.recoveries.append("home")
 
 
 class FakeCamera:
+    """A usable frame per capture (a bright stripe, finite depth), each stamped later than the last, as a real camera's."""
+
+    def __init__(self):
+        self.captures = 0
+
     def capture(self):
-        return SimpleNamespace(image=np.zeros((8, 8), np.uint8))
+        self.captures += 1
+        image = np.zeros((8, 8), np.uint8)
+        image[3:5] = 200
+        return SimpleNamespace(image=image, depth_m=np.ones((8, 8), np.float32), timestamp_s=float(self.captures))
 
 
 @dataclass
@@ -87,6 +102,17 @@ class ScriptedPerception:
     def touching_ends(self, observation):
         return list(self.touching)
 
+    adapter_positions: list = field(default_factory=list)  # (x, y) of each adapter, every look
+    inspections: list = field(default_factory=list)  # what each inspect() call returns: InspectionResults
+    inspected: list = field(default_factory=list)  # (ends, adapters) each inspect() call was given
+
+    def adapters(self, observation):
+        return list(self.adapter_positions)
+
+    def inspect(self, observation, ends_xy, adapters_xy):
+        self.inspected.append((list(ends_xy), list(adapters_xy)))
+        return self.inspections.pop(0) if len(self.inspections) > 1 else self.inspections[0]
+
 
 class RecordingManipulation:
     """Records each call; `refuse` names the moves for which no plan is found (they raise, as the planner's refusal does)."""
@@ -97,6 +123,8 @@ class RecordingManipulation:
         self.cancelled = threading.Event()
         self.dilations = []  # what each dilate() call was asked for
         self.aims = []  # where each perturb_near_trace() call was aimed
+        self.mapped = []  # (demonstration action, replay_by) of each map_action() call
+        self.placed = []  # the mapped action each pick_and_place() call ran
 
     def _act(self, name, cancel):
         self.calls.append(name)
@@ -133,6 +161,17 @@ class RecordingManipulation:
     def separate_endpoints(self, observation, state, cancel):
         return self._act("separation", cancel)
 
+    def map_action(self, state, action, *, by):
+        self.mapped.append((action, by))
+        arc = action.pick.arc_m
+        return SimpleNamespace(
+            pick_px=(arc, 1.0), place_px=(arc + action.along_m, 1.0 + action.across_m), pick_arc_m=arc, arm=action.arm, lift_m=action.lift_m
+        )
+
+    def pick_and_place(self, observation, state, mapped, cancel):
+        self.placed.append(mapped)
+        return self._act("pick_and_place", cancel)
+
 
 class ListRecord:
     def __init__(self):
@@ -146,3 +185,6 @@ class ListRecord:
 
     def save_state(self, observation, state):
         self.events.append(("state", {}))
+
+    def save_picture(self, name, picture):
+        self.events.append(("picture", {"name": name, "shape": picture.shape}))

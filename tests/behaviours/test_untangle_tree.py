@@ -266,7 +266,7 @@ def test_preempting_a_running_action_cancels_it(make_services):
 
 
 def test_unknown_tree_lists_the_available_ones():
-    with pytest.raises(ValueError, match="available trees: handloom, untangle"):
+    with pytest.raises(ValueError, match="available trees: handloom, inspect, tie-knot, untangle, or a tree file"):
         create_tree("knit", load_config())
 
 

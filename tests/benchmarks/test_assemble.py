@@ -13,5 +13,8 @@ def test_every_section_has_a_result_file_or_says_it_was_not_run(tmp_path, monkey
     (tmp_path / "tracing_notes.md").write_text("where it ran\n")
     page = assemble.page()
     tracing = page[page.index("## Tracing\n") : page.index("## Cable state")]
-    assert tracing == "## Tracing\n\nfigures\n\n### By tier\n\nrows\n\nwhere it ran\n\n### Image-border buffer\n\nNot run yet.\n\n"
+    assert tracing == (
+        "## Tracing\n\nfigures\n\n### By tier\n\nrows\n\nwhere it ran\n\n### Image-border buffer\n\nNot run yet.\n\n"
+        "### Speed inside the library\n\nNot run yet.\n\n"
+    )
     assert page.count("Not run yet.") == sum(len(files) for _, files in assemble.SECTIONS) - 1  # all but tracing.md

@@ -17,8 +17,10 @@ import importlib.util
 import json
 import sys
 import time
+from functools import partial
 from pathlib import Path
 
+import mujoco
 import numpy as np
 import pytest
 
@@ -172,6 +174,11 @@ def test_sim_values_reach_the_world():
         heights[width_m] = float(world.cable_points_m(0)[:, 2].mean())
     assert heights[1.8] == pytest.approx(config_with().cable.radius_m, abs=0.002)
     assert heights[1.2] < -0.05
+
+    # edge_impedance: the solimp of the cable's edge equality (tests/hardware/test_sim_speed_settings.py: its effect)
+    for impedance in ((0.9, 0.95), (0.97, 0.995)):
+        world = straight_world(config_with({"sim": {"edge_impedance": list(impedance)}}))
+        assert world.model.eq_solimp[world.model.eq_type == mujoco.mjtEq.mjEQ_FLEX][0, :2] == pytest.approx(impedance)
 
 
 # -- appearance --------------------------------------------------------------------------------
@@ -356,6 +363,86 @@ def test_robot_reach_refuses_the_simulated_robots_motion():
     np.testing.assert_allclose(sim.robot.gripper_position_m("left"), target.position_m)
 
 
+# -- faults ------------------------------------------------------------------------------------
+def faulty_backend(overrides: dict, seed: int = 0):
+    """The session backend `app.backends.backend_from_sim` makes of the straight-cable workcell under these `faults:` values."""
+    from app.backends import backend_from_sim
+
+    config = config_with({"faults": overrides, "session": {"seed": seed}})
+    backend = backend_from_sim(make_sim_backend(config, straight_world(config)), config.faults, config.session.seed)
+    return config, backend
+
+
+def faults_met(backend, calls) -> list[str]:
+    from hardware.interfaces import HardwareError
+
+    for call in calls:
+        try:
+            call()
+        except HardwareError:
+            pass
+    return [] if backend.faults is None else [fault.fault for fault in backend.faults.faults]
+
+
+def test_fault_rates_reach_the_simulated_camera():
+    from hardware.sim.faults import CAMERA_FAULTS
+
+    for name in CAMERA_FAULTS:
+        met = {}
+        for rate in (0.0, 1.0):
+            _, backend = faulty_backend({name: rate})
+            move_away = partial(backend.robot.move, GripperTarget("right", (0.1, 0.1, 0.1)))
+            met[rate] = faults_met(backend, [backend.camera.capture, move_away, backend.camera.capture])
+        assert met == {0.0: [], 1.0: [name] * (1 if name == "frame_late" else 2)}, name  # the first frame is never late
+
+
+def test_fault_rates_reach_the_simulated_robot():
+    on_cable, above = GripperTarget("right", (0.1, 0.0, 0.0)), GripperTarget("right", (0.1, 0.0, 0.1))
+    for name in ("command_failure", "command_timeout", "protective_stop", "grasp_slip", "grasp_miss", "cable_shift"):
+        met = {}
+        for rate in (0.0, 1.0):
+            _, backend = faulty_backend({name: rate})
+            robot = backend.robot if backend.faults is None else backend.robot.inner
+            robot.move(on_cable)  # onto the cable, fault-free
+            met[rate] = faults_met(backend, [partial(backend.robot.grasp, "right", GraspMode.PINCH), partial(backend.robot.move, above)])
+        assert met == {0.0: [], 1.0: [name]}, name
+
+
+def test_cable_shift_max_and_the_session_seed_reach_the_injected_faults():
+    shifts = {}
+    for max_m in (0.001, 0.05):
+        config, backend = faulty_backend({"cable_shift": 1.0, "cable_shift_max_m": max_m})
+        backend.robot.inner.move(GripperTarget("right", (0.1, 0.0, 0.0)))
+        before = backend.robot.world.cable_points_m(0)[0].copy()
+        faults_met(backend, [partial(backend.robot.grasp, "right", GraspMode.CAGE)])
+        shifts[max_m] = float(np.linalg.norm((backend.robot.world.cable_points_m(0)[0] - before)[:2]))
+    assert 0.0 < shifts[0.001] <= 0.0011 < shifts[0.05] <= 0.0501
+
+    def drops(seed: int) -> list[bool]:
+        _, backend = faulty_backend({"frame_drop": 0.5}, seed=seed)
+        dropped = []
+        for _ in range(12):
+            before = len(backend.faults.faults)
+            faults_met(backend, [backend.camera.capture])
+            dropped.append(len(backend.faults.faults) > before)
+        return dropped
+
+    assert drops(0) == drops(0) and drops(0) != drops(1)
+
+
+def test_the_session_records_each_injected_fault(tmp_path):
+    from app.backends import backend_from_sim
+    from app.session import run_session
+
+    session = {"out_dir": str(tmp_path), "max_minutes": 0.02, "max_cycles": 2, "snapshots": "none"}
+    config = config_with({"session": session, "faults": {"frame_black": 1.0}, "perception": {"tracer": "analytic"}})
+    sim = make_sim_backend(config, straight_world(config), seed=config.session.seed)
+    summary = run_session(config, printer=lambda line: None, backend=backend_from_sim(sim, config.faults, config.session.seed))
+    events = [json.loads(line) for line in (Path(summary.folder) / "events.jsonl").read_text().splitlines()]
+    assert [e["fault"] for e in events if e["type"] == "fault_injected"] == ["frame_black"] * 6  # 3 pictures a cycle, 2 cycles
+    assert summary.result == "cycle_limit/max_cycles"
+
+
 # -- yumi --------------------------------------------------------------------------------------
 # The yumi section's keys are shown reaching the controller in tests/hardware/test_yumi_config.py (against a
 # stand-in RWS controller) and the camera in tests/hardware/test_yumi_camera.py (against a stand-in camera).
@@ -515,6 +602,31 @@ def test_session_time_limit_ends_the_session_on_the_session_clock(tmp_path):
     assert summary.session_seconds >= 0.6
 
 
+def test_compute_clock_and_costs_set_what_the_session_clock_charges(tmp_path):
+    """Modelled: each call costs its row of compute_costs (an estimate also per traced step); measured: its wall time."""
+    from behaviours.services import COMPUTE_CALLS, SessionClock, modelled_cost
+
+    costs = config_with({"compute_costs": {"estimate_s": 0.7, "estimate_per_trace_step_s": 0.01, "plan_s": 0.2}}).compute_costs
+    assert modelled_cost(costs, "estimate", trace_steps=30) == pytest.approx(0.7 + 0.3)
+    assert modelled_cost(costs, "plan") == 0.2
+    for call in COMPUTE_CALLS:
+        doubled = config_with({"compute_costs": {f"{call}_s": 2 * getattr(costs, f"{call}_s") + 0.1}}).compute_costs
+        assert modelled_cost(doubled, call) > modelled_cost(costs, call)
+
+    robot = type("Robot", (), {"robot_seconds": 5.0})()
+    modelled, measured = SessionClock(robot, costs), SessionClock(robot, None)
+    for clock in (modelled, measured):
+        clock.add_compute("plan", measured_s=0.03)
+    assert (modelled.seconds, modelled.measured_compute_seconds) == (pytest.approx(5.2), pytest.approx(0.03))
+    assert measured.seconds == pytest.approx(5.03)
+
+    for mode in ("modelled", "measured"):
+        _, summary, _ = short_session(tmp_path / mode, compute_clock=mode)
+        charged, spent = summary.charged_compute_seconds, summary.measured_compute_seconds
+        assert summary.compute_clock == mode and charged > 0
+        assert (charged == pytest.approx(spent)) == (mode == "measured")
+
+
 def behaviour_fakes():
     return _load_test_module("behaviours/fakes.py", "_behaviour_stand_ins")
 
@@ -591,3 +703,28 @@ def test_session_cycle_time_and_stall_limits_reach_the_tree():
         assert "perturb_tangle" in manipulation.calls
         assert manipulation.calls.index("perturb_tangle") == stalled
         assert manipulation.calls[:stalled] == ["dilation"] * stalled
+
+
+def test_session_demonstration_is_the_file_the_tie_knot_tree_replays(tmp_path):
+    from manipulation.demonstration import Demonstration, DemonstrationAction, TracePosition, save_demonstration
+    from perception.inspection import InspectionEnd, InspectionResult
+
+    fakes = behaviour_fakes()
+    calls = {}
+    for count in (1, 2):
+        path = tmp_path / f"demo_{count}.yaml"
+        actions = tuple(DemonstrationAction(TracePosition(0.1, 0, 0.2), 0.05, 0.05, 0.05, "left", 0) for _ in range(count))
+        save_demonstration(Demonstration("3_1", "arc_length", 0, actions), path)
+        end, adapter = (1.0, 1.0), (9.0, 9.0)
+        perception = fakes.ScriptedPerception(
+            endpoints=[[end]],
+            states=[fakes.state()],
+            adapter_positions=[adapter],
+            inspections=[(InspectionResult(end, 0, InspectionEnd.ADAPTER, np.array([end, adapter]), 5, 0.0),)],
+        )
+        robot = fakes.FakeRobot()
+        manipulation = fakes.RecordingManipulation(robot)
+        config = load_config(overrides={"session": {"tree": "tie-knot", "demonstration": str(path)}})
+        run_tree(config, perception, manipulation, robot)
+        calls[count] = (manipulation.calls, [by for _, by in manipulation.mapped])
+    assert calls == {1: (["pick_and_place"], ["arc_length"]), 2: (["pick_and_place"] * 2, ["arc_length"] * 2)}

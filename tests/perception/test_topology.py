@@ -25,6 +25,7 @@ from perception.topology import (
     pd_code,
 )
 from perception.topology import analyze as analyze_within
+from perception.topology.invariants import INLINE_MAX_CROSSINGS
 
 UNHURRIED_S = 60.0  # a verdict test must not turn "unknown" on a loaded machine; the time limit has tests of its own
 
@@ -334,24 +335,41 @@ def test_trefoil_handedness_from_image_coordinates(z_sign, sign):
 # ----------------------------------------------------------- time limits
 
 
-def test_large_random_diagram_returns_within_the_time_limit():
+def test_large_random_diagram_gets_a_verdict_or_unknown_never_a_wrong_flag():
     rng = np.random.default_rng(7)
     points, heights = rng.random((30, 2)), rng.random(30)
     code = gauss_code_from_polyline(points, heights)
     assert len(code) // 2 >= 40
-    started = time.perf_counter()
     report = analyze(code, time_limit_s=1.0)
-    assert time.perf_counter() - started < 1.0 + 1.0
     assert report.status in {"unknot", "knotted", "unknown"}
     assert report.knotted == (None if report.status == "unknown" else report.status == "knotted")
+    assert multiprocessing.active_children() == []
 
 
-def test_expired_time_limit_gives_unknown_and_kills_the_worker():
-    code = _scramble(_tabulated("4_1"), seed=9, moves=10)
-    report = analyze(code, time_limit_s=0.0)
+@pytest.mark.parametrize("budget_s", [0.0, 0.001])
+def test_a_spent_cpu_budget_gives_unknown_and_leaves_no_worker(budget_s):
+    rng = np.random.default_rng(7)
+    code = gauss_code_from_polyline(rng.random((30, 2)), rng.random(30))  # tens of ms of CPU time to analyse
+    assert len(code) // 2 > INLINE_MAX_CROSSINGS  # so a worker runs (for a budget above zero) and is stopped
+    report = analyze(code, time_limit_s=budget_s)
     assert report.status == "unknown" and report.knotted is None and report.genus is None
     assert report.knots == report.heuristic_knots
     assert multiprocessing.active_children() == []
+
+
+def test_the_budget_counts_the_workers_cpu_time_not_the_wall_clock(monkeypatch):
+    """A worker that waits, as on a machine too busy to run it, is not stopped by its CPU budget."""
+    from types import SimpleNamespace
+
+    from perception.topology import invariants
+
+    def waiting_floer(pd):
+        time.sleep(0.5)  # ten budgets of wall time, almost no CPU time
+        return [], SimpleNamespace(genus=0, fibered=False, alexander=(1,))
+
+    monkeypatch.setattr(invariants, "_floer", waiting_floer)  # the forked worker inherits it
+    result = invariants.invariants_within([(1, 2, 3, 4)] * (INLINE_MAX_CROSSINGS + 1), time_limit_s=0.05)
+    assert result is not None and result.genus == 0
 
 
 # ------------------------------------------------------- crossing finder
@@ -391,11 +409,11 @@ def test_random_polyline_matches_brute_force():
 def test_crossing_finder_is_fast_for_500_points():
     points = np.cumsum(np.random.default_rng(4).normal(size=(500, 2)), axis=0)
     find_self_crossings(points)
-    best_s = min(_timed(find_self_crossings, points) for _ in range(3))
+    best_s = min(timed_compute(find_self_crossings, points) for _ in range(3))
     assert best_s < 0.05
 
 
-def _timed(function, *args) -> float:
+def timed_compute(function, *args) -> float:
     started = time.perf_counter()
     function(*args)
     return time.perf_counter() - started

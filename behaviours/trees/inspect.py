@@ -1,0 +1,198 @@
+"""The inspection tree: which adapter each cable in view plugs into (HANDLOOM's multi-cable inspection).
+
+    Capture -> Find Adapters -> Detect Endpoints -> Inspect Cables -> Report Inspection
+      -> Inspection Verdict: Every Trace At An Adapter? and Each Adapter Reached Once?, else the
+         session fails naming the cables that ended elsewhere and the adapters not reached once.
+
+One look, no motion: every free end in view is traced (an end at an adapter is the adapter's own,
+not a start). A trace that ends elsewhere is reported by where it ended, never matched to an
+adapter, and two traces at one adapter mean one of them is wrong, so neither passes as success.
+"""
+
+from __future__ import annotations
+
+import threading
+
+import py_trees
+from py_trees.common import Access, Status
+from py_trees.composites import Selector, Sequence
+
+from behaviours import keys
+from behaviours.conditions import Condition
+from behaviours.failures import FailureKind, report_failure
+from behaviours.jobs import JobBehaviour
+from behaviours.perception_actions import Capture, DetectEndpoints, timed_compute
+from config import AppConfig
+from perception.inspection import adapters_not_reached_once, draw_inspection, ended_elsewhere
+
+ADAPTERS = "/adapters"  # tuple of (x, y) adapter pixels, as the perception service gives them
+INSPECTION = "/inspection"  # tuple of perception.inspection.InspectionResult, one per free end traced
+INCOMPLETE = "cable_not_at_adapter"  # the failure code of an inspection that did not trace every cable to its own adapter
+
+
+def inspect_charged(services, observation, ends, adapters) -> tuple:
+    """The perception service's inspection, charged to the session clock as one estimate by its traces' steps.
+
+    An estimate is the nearest row of the clock's cost table: tracing dominates both.
+    """
+    return timed_compute(
+        services,
+        "estimate",
+        lambda: tuple(services.perception.inspect(observation, ends, adapters)),
+        trace_steps=lambda results: sum(r.steps for r in results),
+    )
+
+
+def create_inspect_tree(config: AppConfig) -> py_trees.behaviour.Behaviour:
+    """One look: trace every free end in view to an adapter, and succeed only when each adapter was reached once."""
+    verdict = Selector(
+        "Inspection Verdict",
+        memory=True,
+        children=[
+            Sequence(
+                "Every Cable At An Adapter",
+                memory=True,
+                children=[EveryTraceAtAnAdapter("Every Trace At An Adapter?"), EachAdapterReachedOnce("Each Adapter Reached Once?")],
+            ),
+            ReportIncomplete("Report Cables Not At An Adapter"),
+        ],
+    )
+    return Sequence(
+        "Inspection",
+        memory=True,
+        children=[
+            Capture("Capture"),
+            FindAdapters("Find Adapters"),
+            DetectEndpoints("Detect Endpoints"),
+            InspectCables("Inspect Cables"),
+            ReportInspection("Report Inspection"),
+            verdict,
+        ],
+    )
+
+
+class FindAdapters(JobBehaviour):
+    """Where the adapters are, as the perception service knows them (in simulation, from the backend)."""
+
+    reads = (keys.OBSERVATION,)
+    writes = (ADAPTERS,)
+    unexpected_error_kind = FailureKind.PERCEPTION
+
+    def inputs(self):
+        return self.blackboard.get(keys.OBSERVATION)
+
+    def work(self, observation, cancel: threading.Event):
+        return tuple(tuple(float(v) for v in xy) for xy in self.services.perception.adapters(observation))
+
+    def finish(self, adapters) -> Status:
+        self.blackboard.set(ADAPTERS, adapters)
+        self.services.record.event("adapters", behaviour=self.name, adapters_px=[list(xy) for xy in adapters])
+        if not adapters:
+            return self.fail(FailureKind.PRECONDITION, "no_adapters", "no adapter positions are known for this workcell")
+        self.feedback_message = f"{len(adapters)} adapter(s)"
+        return Status.SUCCESS
+
+
+class InspectCables(JobBehaviour):
+    """Trace the cable at each free end to an adapter, on the worker thread, with a picture of each trace."""
+
+    reads = (keys.OBSERVATION, keys.ENDPOINTS, ADAPTERS)
+    writes = (INSPECTION,)
+    unexpected_error_kind = FailureKind.PERCEPTION
+
+    def inputs(self):
+        return self.blackboard.get(keys.OBSERVATION), self.blackboard.get(keys.ENDPOINTS), self.blackboard.get(ADAPTERS)
+
+    def work(self, inputs, cancel: threading.Event):
+        observation, ends, adapters = inputs
+        results = inspect_charged(self.services, observation, ends, adapters)
+        return results, [draw_inspection(observation.image, r, adapters) for r in results]
+
+    def finish(self, traced) -> Status:
+        results, pictures = traced
+        self.blackboard.set(INSPECTION, results)
+        for index, (result, picture) in enumerate(zip(results, pictures)):
+            name = f"overlays/inspection_{index:02d}.png"
+            self.services.record.save_picture(name, picture)
+            self.services.record.event(
+                "inspection_trace",
+                cable=index,
+                start_px=list(result.start_px),
+                adapter_index=result.adapter_index,
+                ended_by=result.ended_by.value,
+                passed_adapters=list(result.passed_adapters),
+                trace_points=len(result.trace_px),
+                picture=name,
+            )
+        if not results:
+            return self.fail(FailureKind.PRECONDITION, "no_free_end", "every end in view is an adapter's own: no cable to trace from")
+        at_adapter = sum(r.adapter_index is not None for r in results)
+        self.feedback_message = f"{len(results)} cable(s) traced, {at_adapter} to an adapter"
+        return Status.SUCCESS
+
+
+class ReportInspection(py_trees.behaviour.Behaviour):
+    """Record which adapter each cable reached (or where it ended), whatever the verdict."""
+
+    def __init__(self, name: str):
+        super().__init__(name)
+        self.blackboard = self.attach_blackboard_client(name=name)
+        self.blackboard.register_key(INSPECTION, access=Access.READ)
+        self.services = None
+
+    def setup(self, **kwargs) -> None:
+        self.services = kwargs["services"]
+
+    def update(self) -> Status:
+        results = self.blackboard.get(INSPECTION)
+        reached = [r.adapter_index for r in results]
+        self.services.record.event("inspection", adapters_reached=reached, ended_by=[r.ended_by.value for r in results])
+        self.feedback_message = ", ".join(_describe(k, r) for k, r in enumerate(results))
+        return Status.SUCCESS
+
+
+class EveryTraceAtAnAdapter(Condition):
+    reads = (INSPECTION,)
+
+    def check(self):
+        elsewhere = ended_elsewhere(self.blackboard.get(INSPECTION))
+        return not elsewhere, "every trace at an adapter" if not elsewhere else f"{len(elsewhere)} ended elsewhere"
+
+
+class EachAdapterReachedOnce(Condition):
+    """No adapter unreached (a cable not traced) or reached twice (one of those traces went wrong)."""
+
+    reads = (INSPECTION, ADAPTERS)
+
+    def check(self):
+        missed = adapters_not_reached_once(self.blackboard.get(INSPECTION), len(self.blackboard.get(ADAPTERS)))
+        return not missed, "each adapter reached once" if not missed else f"adapter(s) {list(missed)} not reached exactly once"
+
+
+class ReportIncomplete(py_trees.behaviour.Behaviour):
+    """The inspection did not account for every cable: fail the session, saying which traces and adapters."""
+
+    def __init__(self, name: str):
+        super().__init__(name)
+        self.blackboard = self.attach_blackboard_client(name=name)
+        for key in (INSPECTION, ADAPTERS):
+            self.blackboard.register_key(key, access=Access.READ)
+        self.blackboard.register_key(keys.FAILURE, access=Access.WRITE)
+        self.services = None
+
+    def setup(self, **kwargs) -> None:
+        self.services = kwargs["services"]
+
+    def update(self) -> Status:
+        results = self.blackboard.get(INSPECTION)
+        parts = [_describe(k, r) for k, r in enumerate(results) if r in ended_elsewhere(results)]
+        missed = adapters_not_reached_once(results, len(self.blackboard.get(ADAPTERS)))
+        parts += [f"adapter {k} reached by {sum(r.adapter_index == k for r in results)} traces" for k in missed]
+        report_failure(self, self.blackboard, self.services.record, FailureKind.PERCEPTION, INCOMPLETE, "; ".join(parts))
+        return Status.FAILURE
+
+
+def _describe(index: int, result) -> str:
+    start = ", ".join(str(round(v)) for v in result.start_px)
+    ended = f"adapter {result.adapter_index}" if result.adapter_index is not None else f"ended by {result.ended_by.value}"
+    return f"cable {index} from ({start}): {ended}"

@@ -1,0 +1,219 @@
+"""The knot-tying tree: replay a demonstration's pick-and-place actions on the cable as it lies now (HANDLOOM's knot tying).
+
+    Look (Capture, Find Adapters, Detect Endpoints, Find Target Cable, Trace Target Cable)
+      -> Matches Demonstration Before Action 1?
+      -> for each action k: Map Action k -> Pick And Place k -> look again -> Matches Demonstration After Action k?
+
+The cable to tie is the one whose trace from a free end reaches an adapter (distractor cables lie
+loose beside it), traced from that free end as the demonstration was. Each action is found on the
+new trace by where it lay relative to the crossings (`manipulation.demonstration_mapping`). After
+each move the cable must show the crossings the demonstration saw at that point; where it does not,
+the replay stops at once (`postcondition/demonstration_diverged`, naming the action and what
+differs): the next action's place among the crossings would be meaningless. The demonstration file
+is read when the tree is built, so a bad file stops the session before any motion.
+"""
+
+from __future__ import annotations
+
+import threading
+
+import py_trees
+from py_trees.common import Access, Status
+from py_trees.composites import Sequence
+
+from behaviours import keys
+from behaviours.failures import FailureKind, report_failure
+from behaviours.jobs import JobBehaviour, JobFailed
+from behaviours.manipulation_actions import ManipulationAction
+from behaviours.perception_actions import DetectEndpoints, timed_compute
+from behaviours.session_limits import SessionTimeLimit
+from behaviours.trees.inspect import ADAPTERS, FindAdapters, inspect_charged
+from behaviours.trees.subtrees import capture
+from config import AppConfig
+from manipulation.demonstration import Demonstration, DemonstrationAction, DemonstrationError, load_demonstration
+
+TARGET_END = "/target_end"  # (x, y) of the free end of the cable that reaches an adapter: where its trace starts
+TARGET_ADAPTER = "/target_adapter"  # (x, y) of the adapter that cable reaches: where its trace ends
+MAPPED_ACTION = "/mapped_action"  # manipulation.demonstration_mapping.MappedAction of the action about to run
+DIVERGED = "demonstration_diverged"  # the failure code of a cable no longer in the demonstration's state
+
+
+def create_tie_knot_tree(config: AppConfig) -> py_trees.behaviour.Behaviour:
+    """The demonstration named by `session.demonstration`, replayed within the session's time limit."""
+    demonstration = load_configured_demonstration(config)
+    count = len(demonstration.actions)
+    steps = [
+        *look("Look", "First"),
+        MatchesDemonstration(
+            f"Matches Demonstration Before Action 1 of {count}?", demonstration.actions[0].crossings_before, "before action 1"
+        ),
+    ]
+    for index, action in enumerate(demonstration.actions):
+        label = f"{index + 1} of {count}"
+        steps.append(
+            Sequence(
+                f"Action {label}",
+                memory=True,
+                children=[
+                    MapAction(f"Map Action {label}", action, demonstration.replay_by),
+                    PickAndPlace(f"Pick And Place {label}"),
+                    *look(f"Look After Action {label}", f"After Action {label}"),
+                    MatchesDemonstration(
+                        f"Matches Demonstration After Action {label}?", demonstration.crossings_after(index), f"after action {index + 1}"
+                    ),
+                ],
+            )
+        )
+    replay = Sequence(f"Tie {demonstration.knot} From Demonstration", memory=True, children=steps)
+    return SessionTimeLimit("Knot Tying Session", replay, limit_s=60.0 * config.session.max_minutes)
+
+
+def load_configured_demonstration(config: AppConfig) -> Demonstration:
+    """The file `session.demonstration` names (relative to the working directory); a missing or bad one raises `DemonstrationError`."""
+    path = config.session.demonstration
+    if not path:
+        raise DemonstrationError(
+            "session.demonstration", "<file>", "a demonstration file for the tie-knot tree (config session.demonstration)", path
+        )
+    return load_demonstration(path)
+
+
+def look(capture_name: str, suffix: str) -> list[py_trees.behaviour.Behaviour]:
+    """A picture, and the target cable in it traced from its free end."""
+    return [
+        capture(capture_name),
+        FindAdapters(f"Find Adapters {suffix}"),
+        DetectEndpoints(f"Detect Endpoints {suffix}"),
+        FindTargetCable(f"Find Target Cable {suffix}"),
+        TraceTargetCable(f"Trace Target Cable {suffix}"),
+    ]
+
+
+class FindTargetCable(JobBehaviour):
+    """The free end whose cable reaches an adapter: exactly one must, or which cable to tie is unknown."""
+
+    reads = (keys.OBSERVATION, keys.ENDPOINTS, ADAPTERS)
+    writes = (TARGET_END, TARGET_ADAPTER)
+    unexpected_error_kind = FailureKind.PERCEPTION
+
+    def inputs(self):
+        return self.blackboard.get(keys.OBSERVATION), self.blackboard.get(keys.ENDPOINTS), self.blackboard.get(ADAPTERS)
+
+    def work(self, inputs, cancel: threading.Event):
+        observation, ends, adapters = inputs
+        results = inspect_charged(self.services, observation, ends, adapters)
+        reaching = [r for r in results if r.adapter_index is not None]
+        if len(reaching) != 1:
+            raise JobFailed(
+                FailureKind.PERCEPTION,
+                "no_target_cable",
+                f"{len(reaching)} of {len(results)} traces from a free end reached an adapter; the cable to tie is the one that does",
+            )
+        target = reaching[0]
+        return target.start_px, tuple(float(v) for v in adapters[target.adapter_index])
+
+    def finish(self, target) -> Status:
+        start, adapter = target
+        self.blackboard.set(TARGET_END, start)
+        self.blackboard.set(TARGET_ADAPTER, adapter)
+        self.feedback_message = f"from ({start[0]:.0f}, {start[1]:.0f}) to the adapter at ({adapter[0]:.0f}, {adapter[1]:.0f})"
+        return Status.SUCCESS
+
+
+class TraceTargetCable(JobBehaviour):
+    """The target cable's state (trace and crossings), traced from its free end to its adapter."""
+
+    reads = (keys.OBSERVATION, TARGET_END, TARGET_ADAPTER)
+    writes = (keys.STATE,)
+    unexpected_error_kind = FailureKind.PERCEPTION
+
+    def inputs(self):
+        return self.blackboard.get(keys.OBSERVATION), self.blackboard.get(TARGET_END), self.blackboard.get(TARGET_ADAPTER)
+
+    def work(self, inputs, cancel: threading.Event):
+        observation, start, adapter = inputs
+        perception = self.services.perception
+        try:
+            return timed_compute(
+                self.services,
+                "estimate",
+                lambda: perception.estimate(observation, start, [start, adapter], knot_rule="invariants", retry_from_other_end=False),
+                trace_steps=lambda state: state.trace.steps,
+            )
+        except ValueError as error:
+            raise JobFailed(FailureKind.PERCEPTION, "trace_failed", f"from {tuple(round(v) for v in start)}: {error}") from None
+
+    def finish(self, state) -> Status:
+        self.blackboard.set(keys.STATE, state)
+        self.services.record.save_state(self.blackboard.get(keys.OBSERVATION), state)
+        self.feedback_message = f"trace {len(state.trace.points)} pts, end {state.trace.end.name}, {crossing_count(state)} crossing(s)"
+        return Status.SUCCESS
+
+
+class MatchesDemonstration(py_trees.behaviour.Behaviour):
+    """The target cable shows the crossings the demonstration saw at this point; else the replay stops, saying what differs."""
+
+    def __init__(self, name: str, crossings: int, when: str):
+        super().__init__(name)
+        self.crossings, self.when = crossings, when
+        self.blackboard = self.attach_blackboard_client(name=name)
+        self.blackboard.register_key(keys.STATE, access=Access.READ)
+        self.blackboard.register_key(keys.FAILURE, access=Access.WRITE)
+        self.services = None
+
+    def setup(self, **kwargs) -> None:
+        self.services = kwargs["services"]
+
+    def update(self) -> Status:
+        seen = crossing_count(self.blackboard.get(keys.STATE))
+        if seen == self.crossings:
+            self.feedback_message = f"{seen} crossing(s), as demonstrated"
+            return Status.SUCCESS
+        message = f"{self.when}: the cable shows {seen} crossing(s), the demonstration {self.crossings}"
+        report_failure(self, self.blackboard, self.services.record, FailureKind.POSTCONDITION, DIVERGED, message)
+        return Status.FAILURE
+
+
+class MapAction(JobBehaviour):
+    """Where one demonstration action picks and places on the trace of now."""
+
+    reads = (keys.STATE,)
+    writes = (MAPPED_ACTION,)
+    unexpected_error_kind = FailureKind.PRECONDITION
+
+    def __init__(self, name: str, action: DemonstrationAction, replay_by: str):
+        super().__init__(name)
+        self.action, self.replay_by = action, replay_by
+
+    def inputs(self):
+        return self.blackboard.get(keys.STATE)
+
+    def work(self, state, cancel: threading.Event):
+        return self.services.manipulation.map_action(state, self.action, by=self.replay_by)
+
+    def finish(self, mapped) -> Status:
+        self.blackboard.set(MAPPED_ACTION, mapped)
+        self.services.record.event(
+            "mapped_action", behaviour=self.name, pick_px=list(mapped.pick_px), place_px=list(mapped.place_px), arm=mapped.arm
+        )
+        pick, place = (f"({x:.0f}, {y:.0f})" for x, y in (mapped.pick_px, mapped.place_px))
+        self.feedback_message = f"{mapped.arm} arm: pick {pick} {mapped.pick_arc_m:.2f} m along, place {place}"
+        return Status.SUCCESS
+
+
+class PickAndPlace(ManipulationAction):
+    """Grasp at the mapped pick, lift, carry, lower at the mapped place, release: what lands there lies on top."""
+
+    reads = (keys.OBSERVATION, keys.STATE, MAPPED_ACTION)
+    primitive = "pick_and_place"
+
+    def inputs(self):
+        return self.blackboard.get(keys.OBSERVATION), self.blackboard.get(keys.STATE), self.blackboard.get(MAPPED_ACTION)
+
+    def work(self, inputs, cancel: threading.Event):
+        return self.services.manipulation.pick_and_place(*inputs, cancel)
+
+
+def crossing_count(state) -> int:
+    """Physical crossings on a trace: each is visited twice, sharing its crossing_id."""
+    return len({c.crossing_id for c in state.crossings})

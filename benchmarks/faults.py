@@ -1,0 +1,218 @@
+"""Fault benchmark: untangling sessions with one injected fault type at a time, beside fault-free ones.
+
+    .venv/bin/python benchmarks/faults.py --tiers D1 D2 --seeds 2000 2001 2002 --workers 2
+
+A fault type F runs as the preset `config/presets/faults/F.yaml`, which sets that one rate (a
+realistic one; the report lists each); `none` runs the shipped defaults, fault-free. Each episode
+is `benchmarks/untangling.py`'s `run_episode` in a process of its own, so an episode that raises
+or dies counts as crashed, and one still running after --hang-minutes of wall time is killed and
+counts as hung; neither stops the others. Each episode is appended to --results-dir's
+faults_episodes.jsonl as it ends (with the faults the session record says were injected), and a
+rerun skips those already there; faults.md (the table) and faults_notes.md (the command and
+the machine) are rebuilt from that file. Session records go to --out/<fault>/<tier>_s<seed>/.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+import time
+from collections import Counter
+from concurrent.futures import ThreadPoolExecutor, as_completed
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import yaml
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from benchmarks import presets  # noqa: E402
+from benchmarks.untangling import run_episode, this_machine  # noqa: E402
+
+RESULTS = Path(__file__).resolve().parent / "results"
+FAULT_PRESETS = presets.PRESETS / "faults"
+FAULT_FREE = "none"
+
+
+@dataclass(frozen=True)
+class FaultEpisode:
+    fault: str  # a fault type (its preset's name) or "none"
+    rate: float | None  # the injected rate, None for fault-free
+    tier: str
+    seed: int
+    max_minutes: float
+    status: str  # "ended", "crashed" (raised or died) or "hung" (killed after --hang-minutes)
+    episode: dict | None  # benchmarks.untangling.Episode as a dict, for an ended episode
+    injected: dict  # fault type -> times the session record says it was injected
+    error: str | None
+    wall_seconds: float
+    machine: str
+
+    @property
+    def key(self) -> tuple:
+        return (self.fault, self.tier, self.seed, self.max_minutes)
+
+
+def fault_types() -> list[str]:
+    return sorted(path.stem for path in FAULT_PRESETS.glob("*.yaml"))
+
+
+def system(fault: str) -> str:
+    """The preset name `untangling.run_episode` runs for `fault`."""
+    return presets.DEFAULT if fault == FAULT_FREE else f"faults/{fault}"
+
+
+def rate(fault: str) -> float | None:
+    if fault == FAULT_FREE:
+        return None
+    return float(yaml.safe_load((FAULT_PRESETS / f"{fault}.yaml").read_text())["faults"][fault])
+
+
+def episode_folder(out: Path, fault: str, tier: str, seed: int) -> Path:
+    return out / fault / f"{tier}_s{seed}"
+
+
+def run_one(fault: str, tier: str, seed: int, out: Path, max_minutes: float) -> dict:
+    """In the episode's own process: the session, and the faults its record shows injected."""
+    folder = episode_folder(out, fault, tier, seed)
+    episode = run_episode(system(fault), tier, seed, str(folder), max_minutes)
+    record = max((folder / system(fault)).iterdir(), key=lambda path: path.stat().st_mtime)
+    injected = Counter()
+    for line in (record / "events.jsonl").read_text().splitlines():
+        event = json.loads(line)
+        if event["type"] == "fault_injected":
+            injected[event["fault"]] += 1
+    return {"episode": asdict(episode), "injected": dict(injected)}
+
+
+def run_in_process(fault: str, tier: str, seed: int, out: Path, max_minutes: float, hang_s: float) -> FaultEpisode:
+    command = [
+        sys.executable,
+        str(Path(__file__).resolve()),
+        "--one",
+        fault,
+        tier,
+        str(seed),
+        "--out",
+        str(out),
+        "--max-minutes",
+        str(max_minutes),
+    ]
+    started = time.monotonic()
+    status, episode, injected, error = "ended", None, {}, None
+    try:
+        done = subprocess.run(command, capture_output=True, text=True, timeout=hang_s)
+    except subprocess.TimeoutExpired:
+        status, error = "hung", f"still running after {hang_s / 60:g} minutes of wall time; killed"
+    else:
+        if done.returncode != 0:
+            status, error = "crashed", f"exit {done.returncode}: {done.stderr.strip()[-2000:]}"
+        else:
+            result = json.loads(done.stdout.strip().splitlines()[-1])
+            episode, injected = result["episode"], result["injected"]
+    return FaultEpisode(
+        fault, rate(fault), tier, seed, max_minutes, status, episode, injected, error, time.monotonic() - started, this_machine()
+    )
+
+
+def load(path: Path) -> list[FaultEpisode]:
+    if not path.is_file():
+        return []
+    return [FaultEpisode(**json.loads(line)) for line in path.read_text().splitlines() if line.strip()]
+
+
+def table(episodes: list[FaultEpisode], tiers: list[str], faults: list[str]) -> str:
+    lines = [
+        "| tier | fault | rate | success | fault-free, same seeds | crashed | hung | injected / episode | failures met (kind/code: times) |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    for tier in tiers:
+        free = {e.seed: e for e in episodes if e.tier == tier and e.fault == FAULT_FREE}
+        for fault in faults:
+            runs = [e for e in episodes if e.tier == tier and e.fault == fault]
+            if not runs:
+                continue
+            status = Counter(e.status for e in runs)
+            beside = [free[e.seed] for e in runs if e.seed in free]
+            met: Counter = Counter()
+            for e in runs:
+                met.update(e.episode["failures"] if e.episode else {})
+            injected = sum(sum(e.injected.values()) for e in runs) / len(runs)
+            lines.append(
+                f"| {tier} | {fault} | {'-' if runs[0].rate is None else f'{runs[0].rate:g}'} | {_successes(runs)} | "
+                f"{_successes(beside) if beside and fault != FAULT_FREE else '-'} | {status['crashed']} | {status['hung']} | "
+                f"{injected:.1f} | {', '.join(f'{k}: {v}' for k, v in met.most_common()) or '-'} |"
+            )
+    return "\n".join(lines)
+
+
+def _successes(runs: list[FaultEpisode]) -> str:
+    return f"{sum(e.status == 'ended' and e.episode['outcome'] == 'success' for e in runs)}/{len(runs)}"
+
+
+def notes(episodes: list[FaultEpisode], command: str) -> str:
+    machines = Counter(e.machine for e in episodes)
+    return (
+        f"# Fault benchmark: how it was run\n\nCommand: `{command}`\n\n"
+        f"Machines: {', '.join(f'{m} ({n} episodes)' for m, n in machines.most_common()) or '-'}\n\n"
+        f"Episodes: {len(episodes)}; the session cap, success and the outcomes are those of `benchmarks/untangling.py`. "
+        "A session's course depends on the CPU (README), so compare a fault's row with the fault-free one of the same machine.\n"
+    )
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--tiers", nargs="+", default=["D1", "D2"])
+    parser.add_argument("--seeds", type=int, nargs="+", help="the scenes' seeds (the untangling benchmark's start at 2000)")
+    parser.add_argument("--faults", nargs="+", choices=[FAULT_FREE, *fault_types()], default=[FAULT_FREE, *fault_types()])
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--max-minutes", type=float, default=15.0, help="each session's cap on the session clock")
+    parser.add_argument("--hang-minutes", type=float, default=60.0, help="wall time after which an episode counts as hung and is killed")
+    parser.add_argument("--out", type=Path, default=Path("runs/benchmark-faults"))
+    parser.add_argument("--results-dir", type=Path, default=RESULTS, help="where faults_episodes.jsonl, faults.md, faults_notes.md go")
+    parser.add_argument("--one", nargs=3, metavar=("FAULT", "TIER", "SEED"), help=argparse.SUPPRESS)  # one episode, in its own process
+    args = parser.parse_args()
+    if args.one:
+        fault, tier, seed = args.one
+        print(json.dumps(run_one(fault, tier, int(seed), args.out, args.max_minutes)))
+        return
+    if not args.seeds:
+        parser.error("--seeds is required: the scenes to run")
+    args.results_dir.mkdir(parents=True, exist_ok=True)
+    episodes_file = args.results_dir / "faults_episodes.jsonl"
+    done = {e.key for e in load(episodes_file)}
+    jobs = [
+        (fault, tier, seed)
+        for seed in args.seeds
+        for tier in args.tiers
+        for fault in args.faults
+        if (fault, tier, seed, args.max_minutes) not in done
+    ]
+    print(f"{len(jobs)} episodes to run ({len(args.seeds) * len(args.tiers) * len(args.faults) - len(jobs)} already in {episodes_file})")
+    with ThreadPoolExecutor(max_workers=args.workers) as pool:
+        futures = [pool.submit(run_in_process, *job, args.out, args.max_minutes, 60.0 * args.hang_minutes) for job in jobs]
+        for future in as_completed(futures):
+            episode = future.result()
+            with episodes_file.open("a") as out:
+                out.write(json.dumps(asdict(episode)) + "\n")
+            outcome = episode.episode["outcome"] if episode.episode else episode.error
+            print(f"{episode.fault} {episode.tier} seed {episode.seed}: {episode.status} ({outcome})", flush=True)
+    episodes = [e for e in load(episodes_file) if e.tier in args.tiers and e.max_minutes == args.max_minutes]
+    faults = [f for f in [FAULT_FREE, *fault_types()] if any(e.fault == f for e in episodes)]
+    command = " ".join(["benchmarks/faults.py", *sys.argv[1:]])
+    seeds = sorted({e.seed for e in episodes})
+    text = (
+        f"Untangling with one injected fault type at a time (`config/presets/faults/<fault>.yaml`, the rate beside it), "
+        f"beside fault-free sessions on the same seeds ({', '.join(map(str, seeds))}); sessions capped at {args.max_minutes:g} "
+        f"session minutes. Crashed: the episode raised or its process died; hung: killed after {args.hang_minutes:g} wall "
+        f"minutes. See faults_notes.md for the command and the machine.\n\n{table(episodes, args.tiers, faults)}\n"
+    )
+    (args.results_dir / "faults.md").write_text(text)
+    (args.results_dir / "faults_notes.md").write_text(notes(episodes, f".venv/bin/python {command}"))
+    print(text)
+
+
+if __name__ == "__main__":
+    main()

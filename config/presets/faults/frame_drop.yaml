@@ -1,0 +1,3 @@
+# Camera frames that never arrive, 2 % of captures: the fault benchmark's frame_drop row.
+faults:
+  frame_drop: 0.02

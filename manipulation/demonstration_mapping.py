@@ -1,0 +1,128 @@
+"""Between pixels and a demonstration: record a pick-and-place relative to a trace, and map it onto a new trace.
+
+The trace-aligned frame at a pick is the trace's direction there (along) and that direction turned
+a quarter (across), both in the image; so a demonstration shown on one lie of the cable lands on
+the same part of the cable, displaced the same way relative to it, however the cable now lies.
+Crossing visits are given as positions along the trace (segment index + fraction along it, as
+`perception.state.Crossing`'s `trace_index + t`), so this module needs nothing of perception.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from manipulation.demonstration import DemonstrationAction, TracePosition
+from manipulation.grasp_poses import TANGENT_HALF_WINDOW_PX, arc_lengths_px, as_trace, point_at_arc, project_onto_trace
+
+
+@dataclass(frozen=True)
+class MappedAction:
+    """A demonstration action on the trace of now: where to pick and where to put the pick down."""
+
+    pick_px: tuple[float, float]
+    place_px: tuple[float, float]
+    pick_arc_m: float
+    arm: str
+    lift_m: float
+
+
+def record_action(
+    trace_px,
+    crossing_positions,
+    pick_px,
+    place_px,
+    *,
+    px_per_m: float,
+    arm: str,
+    lift_m: float,
+    crossings: int,
+) -> DemonstrationAction:
+    """The demonstration action of picking at `pick_px` and placing at `place_px` on this trace (`crossings` seen on it)."""
+    trace, visits_px = _trace_and_visits(trace_px, crossing_positions, px_per_m)
+    pick, place = _pixel(pick_px, "pick_px"), _pixel(place_px, "place_px")
+    arc_px = project_onto_trace(trace, pick)[1]
+    interval = int(np.searchsorted(visits_px, arc_px, side="right"))
+    bounds = np.concatenate([[0.0], visits_px, [arc_lengths_px(trace)[-1]]])
+    start, end = bounds[interval], bounds[interval + 1]
+    fraction = float(np.clip((arc_px - start) / (end - start), 0.0, 1.0)) if end > start else 0.0
+    at_px = point_at_arc(trace, arc_lengths_px(trace), arc_px)
+    along, across = _frame(trace, arc_px)
+    moved_px = place - at_px
+    return DemonstrationAction(
+        pick=TracePosition(arc_m=float(arc_px / px_per_m), interval=interval, fraction=fraction),
+        along_m=float(moved_px @ along / px_per_m),
+        across_m=float(moved_px @ across / px_per_m),
+        lift_m=float(lift_m),
+        arm=arm,
+        crossings_before=int(crossings),
+    )
+
+
+def map_action(trace_px, crossing_positions, action: DemonstrationAction, *, px_per_m: float, by: str) -> MappedAction:
+    """Where `action` picks and places on this trace: its pick found `by` "fraction" (between the same crossing visits) or "arc_length".
+
+    Raises ValueError where the trace cannot hold the pick: fewer crossing visits than the
+    interval it lies in, or shorter than its arc length.
+    """
+    trace, visits_px = _trace_and_visits(trace_px, crossing_positions, px_per_m)
+    arc = arc_lengths_px(trace)
+    if by == "fraction":
+        interval = action.pick.interval
+        if interval > len(visits_px):
+            raise ValueError(f"the pick lies after crossing visit {interval}, but the trace has {len(visits_px)} visits")
+        bounds = np.concatenate([[0.0], visits_px, [arc[-1]]])
+        arc_px = bounds[interval] + action.pick.fraction * (bounds[interval + 1] - bounds[interval])
+    elif by == "arc_length":
+        arc_px = action.pick.arc_m * px_per_m
+        if arc_px > arc[-1]:
+            raise ValueError(f"the pick lies {action.pick.arc_m:.3f} m along the cable, but the trace is {arc[-1] / px_per_m:.3f} m long")
+    else:
+        raise ValueError(f"by must be 'fraction' or 'arc_length', got {by!r}")
+    pick = point_at_arc(trace, arc, arc_px)
+    along, across = _frame(trace, arc_px)
+    place = pick + (action.along_m * along + action.across_m * across) * px_per_m
+    return MappedAction(
+        pick_px=(float(pick[0]), float(pick[1])),
+        place_px=(float(place[0]), float(place[1])),
+        pick_arc_m=float(arc_px / px_per_m),
+        arm=action.arm,
+        lift_m=action.lift_m,
+    )
+
+
+def crossing_arcs_px(trace_px, crossing_positions) -> np.ndarray:
+    """Arc length (px) of each crossing visit along the trace, sorted; positions are segment index + fraction."""
+    trace = as_trace(trace_px)
+    positions = np.asarray(crossing_positions, dtype=float).reshape(-1)
+    if not np.isfinite(positions).all() or (positions < 0).any() or (positions > len(trace) - 1).any():
+        raise ValueError(f"crossing positions must lie on the trace's {len(trace) - 1} segments, got {positions.tolist()}")
+    arc = arc_lengths_px(trace)
+    return np.sort(np.interp(positions, np.arange(len(trace)), arc))
+
+
+def _trace_and_visits(trace_px, crossing_positions, px_per_m: float) -> tuple[np.ndarray, np.ndarray]:
+    if not px_per_m > 0:
+        raise ValueError(f"px_per_m must be positive, got {px_per_m}")
+    trace = as_trace(trace_px)
+    return trace, crossing_arcs_px(trace, crossing_positions)
+
+
+def _frame(trace: np.ndarray, arc_px: float) -> tuple[np.ndarray, np.ndarray]:
+    """(along, across) unit vectors at arc length `arc_px`: taken by arc, not by the nearest point, which at a crossing is ambiguous."""
+    arc = arc_lengths_px(trace)
+    chord = point_at_arc(trace, arc, min(arc_px + TANGENT_HALF_WINDOW_PX, arc[-1])) - point_at_arc(
+        trace, arc, max(arc_px - TANGENT_HALF_WINDOW_PX, 0.0)
+    )
+    if np.linalg.norm(chord) < 1e-9:
+        raise ValueError("the trace has no length around the pick")
+    along = chord / np.linalg.norm(chord)
+    return along, np.array([-along[1], along[0]])
+
+
+def _pixel(xy, name: str) -> np.ndarray:
+    point = np.asarray(xy, dtype=float).reshape(-1)
+    if point.shape != (2,) or not np.isfinite(point).all():
+        raise ValueError(f"{name} must be one finite pixel (x, y), got {xy!r}")
+    return point

@@ -1,0 +1,174 @@
+"""Multi-cable inspection: trace each cable from a free end and say which adapter it reaches.
+
+HANDLOOM's inspection task: given where the adapters are, follow a cable from its end to the
+adapter it plugs into. The adapters are the tracer's known endpoints, so a trace stops at the first
+one it comes near; where the cable goes on beyond that adapter (it crosses or passes it), the
+adapter is not where it ends, and the cable is traced again without it. A trace that stops
+anywhere else (the view's edge, a loop, a cable end away from every adapter, the step budget) is
+reported as that, never matched to the nearest adapter: an inspection that guessed would name a
+wrong port as confidently as a right one.
+"""
+
+from __future__ import annotations
+
+import enum
+from collections import Counter
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from perception.tracing import StopRules, TraceEnd, trace
+from perception.tracing.image_input import prepare
+from perception.tracing.overlay import draw_trace
+from perception.tracing.stopping import AHEAD_MIN_SCORE, MAX_STEPS, STEP_PX, sample
+
+# A detected cable end this close to an adapter is that adapter's own end, not a free end to start
+# from: the endpoint detector puts an end at the centre of the adapter's end cap, about half the
+# adapter's 3 cm (31 px at the default camera) from the adapter's middle, where its position is.
+ADAPTER_OWN_END_PX = 30.0
+# A cable that only crosses (or runs past) an adapter goes on beyond it: cable all along one ray
+# this far ahead of the adapter's middle, past its half length (15 px) and its end cap, within a
+# narrow fan of the trace's heading. At the adapter a cable ends in, the table lies there (another
+# cable nearby crosses such a ray, it does not lie all along it).
+_BEYOND_PX = (28.0, 44.0)
+_BEYOND_HALF_ANGLE_DEG = 20.0
+_HEADING_POINTS = 3  # the heading is taken over the last few steps, steadier than the last one
+_ADAPTER_COLOUR = (0, 200, 255)  # BGR amber: every adapter
+_REACHED_COLOUR = (80, 230, 80)  # BGR green: the one the trace reached
+
+
+class InspectionEnd(enum.Enum):
+    """Where one cable's trace ended."""
+
+    ADAPTER = "adapter"  # at one of the given adapters
+    EDGE = "edge"  # the cable leaves the view
+    RETRACE = "retrace"  # the trace ran back along itself (a knot it could not follow)
+    LOST = "lost"  # no cable ahead, away from every adapter: a free end, or the trace lost its cable
+    STEP_LIMIT = "step_limit"  # the tracer's step budget ran out
+
+
+_FROM_TRACE_END = {TraceEnd.EDGE: InspectionEnd.EDGE, TraceEnd.RETRACE: InspectionEnd.RETRACE, TraceEnd.FINISHED: InspectionEnd.STEP_LIMIT}
+
+
+@dataclass(frozen=True, eq=False)  # compared by identity: the trace is an array
+class InspectionResult:
+    """One cable traced from `start_px`: the adapter it reached (index into the adapters given), or None."""
+
+    start_px: tuple[float, float]
+    adapter_index: int | None  # set exactly when ended_by is ADAPTER
+    ended_by: InspectionEnd
+    trace_px: np.ndarray  # (N, 2) (x, y) from the start
+    steps: int  # tracer steps taken, over every trace made
+    elapsed_s: float
+    passed_adapters: tuple[int, ...] = ()  # adapters the cable ran past (a trace stopped there, but the cable goes on)
+
+
+def inspect_cables(
+    image: np.ndarray,
+    starts_px: Sequence,
+    adapters_px: Sequence,
+    *,
+    method: str = "learned",
+    step_px: float = STEP_PX,
+    max_steps: int = MAX_STEPS,
+    model=None,
+) -> tuple[InspectionResult, ...]:
+    """Trace the cable at each start ((x, y) px near its free end) in a greyscale image to an adapter.
+
+    `adapters_px` ((x, y) per adapter) end the traces; `method`, `step_px`, `max_steps` and `model`
+    are the tracer's (`perception.tracing.trace`).
+    """
+    adapters = _points(adapters_px, "adapters_px")
+    if len(adapters) == 0:
+        raise ValueError("inspection needs the adapters' positions: adapters_px is empty")
+    rules = StopRules(step_px=step_px, max_steps=max_steps)
+    return tuple(_inspect_one(image, start, adapters, method, rules, model) for start in _points(starts_px, "starts_px"))
+
+
+def free_ends(ends_px: Sequence, adapters_px: Sequence, *, own_end_px: float = ADAPTER_OWN_END_PX) -> tuple[tuple[float, float], ...]:
+    """The cable ends in `ends_px` that are not an adapter's own end: where "every cable in view" starts."""
+    adapters = _points(adapters_px, "adapters_px")
+    ends = _points(ends_px, "ends_px")
+    if len(adapters) == 0:
+        return tuple((float(x), float(y)) for x, y in ends)
+    nearest = np.linalg.norm(ends[:, None, :] - adapters[None, :, :], axis=-1).min(axis=1, initial=np.inf)
+    return tuple((float(x), float(y)) for (x, y), distance in zip(ends, nearest) if distance > own_end_px)
+
+
+def ended_elsewhere(results: Sequence[InspectionResult]) -> tuple[InspectionResult, ...]:
+    """The traces that stopped away from every adapter."""
+    return tuple(r for r in results if r.adapter_index is None)
+
+
+def adapters_not_reached_once(results: Sequence[InspectionResult], adapter_count: int) -> tuple[int, ...]:
+    """Adapters that no trace reached, or more than one did (then at least one of those traces is wrong)."""
+    reached = Counter(r.adapter_index for r in results if r.adapter_index is not None)
+    return tuple(index for index in range(adapter_count) if reached[index] != 1)
+
+
+def every_cable_at_an_adapter(results: Sequence[InspectionResult], adapter_count: int) -> bool:
+    """The inspection's success: every trace reached an adapter, and each adapter was reached by exactly one."""
+    return not ended_elsewhere(results) and not adapters_not_reached_once(results, adapter_count)
+
+
+def draw_inspection(image: np.ndarray, result: InspectionResult, adapters_px: Sequence) -> np.ndarray:
+    """A BGR picture of one cable's trace, the adapters (the reached one green) and what it ended at."""
+    picture = draw_trace(image, result.trace_px, thickness_px=2)
+    for index, (x, y) in enumerate(_points(adapters_px, "adapters_px")):
+        colour = _REACHED_COLOUR if index == result.adapter_index else _ADAPTER_COLOUR
+        cv2.circle(picture, (int(round(x)), int(round(y))), 14, colour, 2, cv2.LINE_AA)
+        cv2.putText(picture, str(index), (int(round(x)) + 16, int(round(y)) - 8), cv2.FONT_HERSHEY_SIMPLEX, 0.6, colour, 2, cv2.LINE_AA)
+    start = tuple(round(v) for v in result.start_px)
+    ended = f"adapter {result.adapter_index}" if result.adapter_index is not None else f"ended by {result.ended_by.value}, no adapter"
+    caption = f"from ({start[0]}, {start[1]}): {ended}, {len(result.trace_px)} points"
+    cv2.putText(picture, caption, (10, 24), cv2.FONT_HERSHEY_SIMPLEX, 0.6, (255, 255, 255), 1, cv2.LINE_AA)
+    return picture
+
+
+def _inspect_one(image, start: np.ndarray, adapters: np.ndarray, method: str, rules: StopRules, model) -> InspectionResult:
+    """Trace to the first adapter where the cable ends; one it runs past (across, or along it) is dropped and traced again."""
+    score = prepare(image).score
+    passed: list[int] = []
+    steps, elapsed = 0, 0.0
+    while True:
+        kept = np.array([k for k in range(len(adapters)) if k not in passed])
+        traced = trace(image, start, method=method, endpoints=adapters[kept], rules=rules, model=model)
+        steps, elapsed = steps + traced.steps, elapsed + traced.elapsed_s
+        adapter = _reached(traced, adapters, kept, rules.endpoint_radius_px)
+        if adapter is None or not _cable_goes_on(score, traced.points, adapters[adapter]):
+            break
+        passed.append(adapter)
+    ended_by = InspectionEnd.ADAPTER if adapter is not None else _FROM_TRACE_END.get(traced.end, InspectionEnd.LOST)
+    return InspectionResult((float(start[0]), float(start[1])), adapter, ended_by, traced.points, steps, elapsed, tuple(passed))
+
+
+def _reached(traced, adapters: np.ndarray, kept: np.ndarray, radius_px: float) -> int | None:
+    """The adapter (of those `kept`, not the start's own) the trace stopped at, if it stopped at one."""
+    if traced.end is not TraceEnd.ENDPOINT or len(kept) == 0:
+        return None
+    distance = np.linalg.norm(adapters[kept] - traced.points[-1], axis=1)
+    distance[np.linalg.norm(adapters[kept] - traced.points[0], axis=1) <= radius_px] = np.inf
+    return int(kept[np.argmin(distance)]) if distance.min() <= radius_px else None
+
+
+def _cable_goes_on(score: np.ndarray, points: np.ndarray, adapter_px: np.ndarray) -> bool:
+    """Cable lies straight ahead beyond the adapter's far side: the trace crosses or passes it, it does not end there."""
+    if len(points) < 2:
+        return False
+    back = points[max(0, len(points) - 1 - _HEADING_POINTS)]
+    heading = float(np.arctan2(*(points[-1] - back)[::-1]))
+    angles = heading + np.deg2rad(_BEYOND_HALF_ANGLE_DEG) * np.linspace(-1.0, 1.0, 5)
+    along = np.linspace(*_BEYOND_PX, 9)
+    xy = adapter_px + along[None, :, None] * np.stack([np.cos(angles), np.sin(angles)], -1)[:, None, :]
+    return bool(sample(score, xy).min(axis=1).max() >= AHEAD_MIN_SCORE)
+
+
+def _points(xy, name: str) -> np.ndarray:
+    points = np.asarray(xy, dtype=float)
+    if points.size == 0:
+        return np.zeros((0, 2))
+    if points.ndim != 2 or points.shape[1] != 2 or not np.all(np.isfinite(points)):
+        raise ValueError(f"{name} must be a list of finite (x, y) pixel pairs, got shape {points.shape}")
+    return points

@@ -1,0 +1,95 @@
+"""`--tree tie-knot` through the app: a bad demonstration file stops it before any record or motion; the wiring maps and plans each action."""
+
+import threading
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+import yaml
+
+from app.main import main
+from app.wiring import CableManipulation
+from behaviours.jobs import JobFailed
+from behaviours.services import SessionClock
+from config import load_config
+from hardware.workspace import Workspace
+from manipulation.demonstration import DemonstrationAction, TracePosition
+
+
+def _config(tmp_path, demonstration: str):
+    path = tmp_path / "tie.yaml"
+    path.write_text(yaml.safe_dump({"session": {"tree": "tie-knot", "demonstration": demonstration}}))
+    return path
+
+
+@pytest.mark.parametrize(
+    "contents, named",
+    [
+        ("format: handloom-demonstration/2\n", "field 'format': expected 'handloom-demonstration/1'"),
+        ("format: [unclosed\n", "field '<file>': expected valid YAML"),
+        (None, "field '<file>': expected a readable demonstration file"),
+    ],
+    ids=["unknown-version", "malformed", "missing"],
+)
+def test_a_bad_demonstration_file_exits_2_naming_it_and_leaves_no_record(tmp_path, capsys, contents, named):
+    demonstration = tmp_path / "demo.yaml"
+    if contents is not None:
+        demonstration.write_text(contents)
+    out = tmp_path / "runs"
+    assert main(["--config", str(_config(tmp_path, str(demonstration))), "--out", str(out)]) == 2
+    error = capsys.readouterr().err
+    assert error.startswith(f"demonstration file error: {demonstration}: ") and named in error
+    assert "Traceback" not in error and error.count("\n") == 1
+    assert not out.exists()
+
+
+def test_tie_knot_without_a_demonstration_exits_2_naming_the_config_key(tmp_path, capsys):
+    out = tmp_path / "runs"
+    assert main(["--config", str(_config(tmp_path, "")), "--out", str(out)]) == 2
+    assert "session.demonstration" in capsys.readouterr().err
+    assert not out.exists()
+
+
+def _manipulation(config):
+    return CableManipulation(
+        config,
+        backend=SimpleNamespace(workspace=Workspace.from_config(config)),
+        rng=np.random.default_rng(0),
+        requirements=None,
+        clock=SessionClock(SimpleNamespace(robot_seconds=0.0), config.compute_costs),
+    )
+
+
+def _straight_state(crossing_positions=()):
+    points = np.column_stack([np.linspace(100.0, 500.0, 41), np.full(41, 240.0)])
+    crossings = tuple(SimpleNamespace(trace_index=int(p), t=p - int(p)) for p in crossing_positions)
+    return SimpleNamespace(trace=SimpleNamespace(points=points), crossings=crossings)
+
+
+def test_the_wiring_maps_an_action_in_the_cameras_scale_and_refuses_one_off_the_trace():
+    config = load_config()
+    px_per_m = Workspace.from_config(config).px_per_m
+    action = DemonstrationAction(TracePosition(0.1, 1, 0.5), 0.0, 0.05, 0.06, "right", 1)
+    mapped = _manipulation(config).map_action(_straight_state([10.0, 30.0]), action, by="fraction")
+    # halfway between the visits 10 and 30 segments (10 px each) along: 200 px from the start, 5 cm across
+    np.testing.assert_allclose(mapped.pick_px, (300.0, 240.0))
+    np.testing.assert_allclose(mapped.place_px, (300.0, 240.0 + 0.05 * px_per_m))
+    with pytest.raises(JobFailed) as refused:
+        _manipulation(config).map_action(_straight_state(), action, by="fraction")
+    assert (refused.value.kind.value, refused.value.code) == ("precondition", "action_not_on_trace")
+
+
+def test_a_pick_and_place_is_planned_with_the_demonstrated_arm_and_lift(monkeypatch):
+    import manipulation
+    from manipulation import PlanFailure
+
+    seen = {}
+    monkeypatch.setattr(manipulation, "plan_pick_and_place", lambda *a, **kw: seen.update(kw) or PlanFailure("no_clearance", "stub"))
+    config = load_config()
+    state = _straight_state()
+    mapped = SimpleNamespace(pick_px=(120.0, 240.0), place_px=(300.0, 300.0), arm="left", lift_m=0.12)
+    with pytest.raises(JobFailed):
+        _manipulation(config).pick_and_place(None, state, mapped, threading.Event())
+    assert (seen["pick_px"], seen["place_px"], seen["arm"]) == (mapped.pick_px, mapped.place_px, "left")
+    assert seen["robot_config"].lift_height_m == 0.12 and seen["robot_config"].reach_m == config.robot.reach_m
+    assert seen["trace_px"] is state.trace.points

@@ -1,0 +1,74 @@
+"""The inspection tree with scripted perception: it names the adapter each cable reached, and never guesses one."""
+
+import numpy as np
+import py_trees
+from fakes import ScriptedPerception
+from py_trees.common import Status
+
+from behaviours import keys
+from behaviours.ticking import tick_until_done
+from behaviours.trees import create_tree
+from behaviours.trees.inspect import INSPECTION
+from config import load_config
+from perception.inspection import InspectionEnd, InspectionResult
+
+ADAPTERS = [(600.0, 100.0), (60.0, 240.0), (680.0, 340.0)]
+ENDS = [(460.0, 550.0), (450.0, 260.0), (640.0, 590.0), (605.0, 112.0)]  # the last is adapter 0's own end
+
+
+def result(start, adapter=None, ended_by=InspectionEnd.ADAPTER):
+    return InspectionResult(start, adapter, ended_by if adapter is None else InspectionEnd.ADAPTER, np.array([start, (5.0, 5.0)]), 20, 0.1)
+
+
+def run(services):
+    tree = py_trees.trees.BehaviourTree(create_tree("inspect", load_config()))
+    tree.setup(services=services)
+    return tick_until_done(tree, period_s=0.001, max_ticks=500), py_trees.blackboard.Blackboard
+
+
+def events(services, kind):
+    return [fields for event, fields in services.record.events if event == kind]
+
+
+def test_every_cable_traced_to_its_adapter_succeeds_and_records_which_adapter_each_reached(make_services):
+    traced = (result(ENDS[0], 2), result(ENDS[1], 0), result(ENDS[2], 1))
+    perception = ScriptedPerception(endpoints=[ENDS], adapter_positions=ADAPTERS, inspections=[traced])
+    services = make_services(perception)
+    status, board = run(services)
+    assert status == Status.SUCCESS
+    assert perception.inspected == [(ENDS, ADAPTERS)]  # every end in view and every adapter, for perception to sort
+    assert [e["adapter_index"] for e in events(services, "inspection_trace")] == [2, 0, 1]
+    assert [e["name"] for e in events(services, "picture")] == [f"overlays/inspection_{k:02d}.png" for k in range(3)]
+    assert events(services, "inspection") == [{"adapters_reached": [2, 0, 1], "ended_by": ["adapter"] * 3}]
+    assert board.get(INSPECTION) == traced
+    assert not board.exists(keys.FAILURE)
+
+
+def test_a_trace_that_ends_elsewhere_is_reported_as_such_and_the_inspection_fails(make_services):
+    traced = (result(ENDS[0], 2), result(ENDS[1], None, InspectionEnd.EDGE), result(ENDS[2], 1))
+    services = make_services(ScriptedPerception(endpoints=[ENDS], adapter_positions=ADAPTERS, inspections=[traced]))
+    status, board = run(services)
+    assert status == Status.FAILURE
+    trace_events = events(services, "inspection_trace")
+    assert (trace_events[1]["adapter_index"], trace_events[1]["ended_by"]) == (None, "edge")
+    failure = board.get(keys.FAILURE)
+    assert (failure.kind.value, failure.code) == ("perception", "cable_not_at_adapter")
+    assert "cable 1 from (450, 260): ended by edge" in failure.message
+    assert "adapter 0 reached by 0 traces" in failure.message  # the cable that left the view is not assigned its likely adapter
+
+
+def test_two_traces_at_one_adapter_are_not_a_success(make_services):
+    traced = (result(ENDS[0], 2), result(ENDS[1], 2), result(ENDS[2], 1))
+    services = make_services(ScriptedPerception(endpoints=[ENDS], adapter_positions=ADAPTERS, inspections=[traced]))
+    status, board = run(services)
+    assert status == Status.FAILURE
+    assert "adapter 2 reached by 2 traces" in board.get(keys.FAILURE).message
+
+
+def test_a_workcell_without_adapter_positions_stops_before_tracing(make_services):
+    perception = ScriptedPerception(endpoints=[ENDS], adapter_positions=[], inspections=[()])
+    services = make_services(perception)
+    status, board = run(services)
+    assert status == Status.FAILURE
+    assert board.get(keys.FAILURE).code == "no_adapters"
+    assert perception.inspected == []

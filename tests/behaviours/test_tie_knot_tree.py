@@ -1,0 +1,147 @@
+"""The tie-knot tree with scripted perception and manipulation: it replays each action and stops when the cable diverges."""
+
+from types import SimpleNamespace
+
+import numpy as np
+import py_trees
+import pytest
+from fakes import ScriptedPerception, state
+from py_trees.common import Status
+
+from behaviours import keys
+from behaviours.failures import FailureKind
+from behaviours.jobs import JobFailed
+from behaviours.ticking import tick_until_done
+from behaviours.trees import TREE_FACTORIES, create_tree
+from config import load_config
+from manipulation.demonstration import Demonstration, DemonstrationAction, DemonstrationError, TracePosition, save_demonstration
+from perception.inspection import InspectionEnd, InspectionResult
+
+ADAPTER = (600.0, 300.0)
+TARGET_END = (100.0, 300.0)
+DISTRACTOR_ENDS = [(200.0, 50.0), (220.0, 550.0)]
+ENDS = [DISTRACTOR_ENDS[0], TARGET_END, DISTRACTOR_ENDS[1]]
+
+
+def demonstration() -> Demonstration:
+    actions = tuple(
+        DemonstrationAction(TracePosition(0.1 * (k + 1), k, 0.5), 0.05, 0.1 * (k + 1), 0.05 + 0.01 * k, ("left", "right")[k % 2], k)
+        for k in range(3)
+    )
+    return Demonstration(knot="3_1", replay_by="fraction", final_crossings=3, actions=actions)
+
+
+def looks(*crossings: int):
+    """One scripted state per look, showing these many crossings (two visits each)."""
+    out = []
+    for count in crossings:
+        cable = state()
+        cable.crossings = tuple(SimpleNamespace(crossing_id=k // 2, trace_index=k, t=0.5) for k in range(2 * count))
+        out.append(cable)
+    return out
+
+
+def inspections(reaching=(TARGET_END,)):
+    def result(start):
+        hit = start in reaching
+        return InspectionResult(
+            start, 0 if hit else None, InspectionEnd.ADAPTER if hit else InspectionEnd.LOST, np.array([start, ADAPTER]), 30, 0.1
+        )
+
+    return [tuple(result(end) for end in ENDS)]
+
+
+def run(services, tmp_path, demo: Demonstration | None = None):
+    path = tmp_path / "demo.yaml"
+    save_demonstration(demo or demonstration(), path)
+    config = load_config(overrides={"session": {"tree": "tie-knot", "demonstration": str(path)}})
+    tree = py_trees.trees.BehaviourTree(create_tree(config.session.tree, config))
+    tree.setup(services=services)
+    return tick_until_done(tree, period_s=0.001, max_ticks=2000), py_trees.blackboard.Blackboard
+
+
+def perception(crossings, reaching=(TARGET_END,)):
+    return ScriptedPerception(endpoints=[ENDS], states=looks(*crossings), adapter_positions=[ADAPTER], inspections=inspections(reaching))
+
+
+def test_tie_knot_is_registered_by_name():
+    assert "tie-knot" in TREE_FACTORIES
+
+
+def test_each_action_is_mapped_picked_and_placed_and_checked_until_the_knot_is_tied(make_services, tmp_path):
+    scripted = perception([0, 1, 2, 3])
+    services = make_services(scripted)
+    status, board = run(services, tmp_path)
+    assert status == Status.SUCCESS and not board.exists(keys.FAILURE)
+    manipulation = services.manipulation
+    assert manipulation.calls == ["pick_and_place"] * 3
+    assert [(action, by) for action, by in manipulation.mapped] == [(a, "fraction") for a in demonstration().actions]
+    assert [m.arm for m in manipulation.placed] == ["left", "right", "left"]
+    assert scripted.rules == [("invariants", False)] * 4  # one trace of the target per look: before, and after each action
+    assert [a["primitive"] for a in board.get(keys.ACTIONS)] == ["pick_and_place"] * 3
+
+
+def test_the_target_is_traced_from_its_free_end_to_its_adapter_among_distractors(make_services, tmp_path):
+    scripted = perception([0, 1, 2, 3])
+    starts = []
+    estimate = scripted.estimate
+
+    def recording(observation, start_xy, endpoints, **rules):
+        starts.append((start_xy, list(endpoints)))
+        return estimate(observation, start_xy, endpoints, **rules)
+
+    scripted.estimate = recording
+    run(make_services(scripted), tmp_path)
+    assert starts == [(TARGET_END, [TARGET_END, ADAPTER])] * 4
+    assert scripted.inspected[0] == (ENDS, [ADAPTER])  # every end in view, for perception to trace to an adapter
+
+
+def test_a_cable_that_diverges_from_the_demonstration_stops_the_replay_naming_the_action(make_services, tmp_path):
+    services = make_services(perception([0, 1, 1]))  # action 2 left one crossing, where the demonstration had two
+    status, board = run(services, tmp_path)
+    assert status == Status.FAILURE
+    assert services.manipulation.calls == ["pick_and_place"] * 2  # action 3 never ran
+    failure = board.get(keys.FAILURE)
+    assert (failure.kind, failure.code) == (FailureKind.POSTCONDITION, "demonstration_diverged")
+    assert failure.behaviour == "Matches Demonstration After Action 2 of 3?"
+    assert failure.message == "after action 2: the cable shows 1 crossing(s), the demonstration 2"
+
+
+def test_a_first_look_unlike_the_demonstrations_start_moves_nothing(make_services, tmp_path):
+    services = make_services(perception([2]))
+    status, board = run(services, tmp_path)
+    assert status == Status.FAILURE and services.manipulation.calls == []
+    assert board.get(keys.FAILURE).message == "before action 1: the cable shows 2 crossing(s), the demonstration 0"
+
+
+@pytest.mark.parametrize("reaching", [(), (TARGET_END, DISTRACTOR_ENDS[0])])
+def test_no_single_cable_at_an_adapter_leaves_the_target_unknown_and_moves_nothing(make_services, tmp_path, reaching):
+    services = make_services(perception([0], reaching))
+    status, board = run(services, tmp_path)
+    assert status == Status.FAILURE and services.manipulation.calls == []
+    failure = board.get(keys.FAILURE)
+    assert (failure.kind, failure.code) == (FailureKind.PERCEPTION, "no_target_cable")
+    assert f"{len(reaching)} of 3 traces from a free end reached an adapter" in failure.message
+
+
+def test_an_action_the_trace_cannot_hold_is_a_typed_failure_before_any_motion(make_services, tmp_path):
+    services = make_services(perception([0]))
+
+    def refuse(state, action, *, by):
+        raise JobFailed(
+            FailureKind.PRECONDITION, "action_not_on_trace", "the pick lies 0.100 m along the cable, but the trace is 0.05 m long"
+        )
+
+    services.manipulation.map_action = refuse
+    status, board = run(services, tmp_path)
+    assert status == Status.FAILURE and services.manipulation.calls == []
+    assert board.get(keys.FAILURE).code == "action_not_on_trace"
+
+
+def test_a_bad_or_missing_demonstration_file_fails_when_the_tree_is_built(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("format: handloom-demonstration/9\n")
+    for path, named in ((str(bad), "bad.yaml: field 'format'"), ("", "session.demonstration"), (str(tmp_path / "no.yaml"), "no.yaml")):
+        config = load_config(overrides={"session": {"tree": "tie-knot", "demonstration": path}})
+        with pytest.raises(DemonstrationError, match=named):
+            create_tree("tie-knot", config)

@@ -1,0 +1,89 @@
+"""Multi-cable inspection: each cable traced from its free end names the adapter it reaches, or where it ended."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from config import load_config
+from hardware.sim.rendering import CableDrawing, render_cables
+from perception.inspection import (
+    InspectionEnd,
+    adapters_not_reached_once,
+    draw_inspection,
+    every_cable_at_an_adapter,
+    free_ends,
+    inspect_cables,
+)
+
+SHAPE_HW = (480, 640)
+PX_PER_M = 1032.0
+RADIUS_PX = 4.0
+ADAPTER_PX = 31.0  # 3 cm at 1032 px/m, drawn 2.5 radii wide, as the scene library's adapters
+
+
+def _line(start, end, count: int = 300) -> np.ndarray:
+    return np.column_stack([np.linspace(start[0], end[0], count), np.linspace(start[1], end[1], count)])
+
+
+def _with_adapter(line: np.ndarray, height_m: float) -> tuple[CableDrawing, np.ndarray]:
+    """The cable drawn with an adapter over its last ADAPTER_PX, and the adapter's middle."""
+    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(line, axis=0), axis=1))])
+    radius = np.where(arc >= arc[-1] - ADAPTER_PX, 2.5 * RADIUS_PX, RADIUS_PX)
+    middle = np.array([np.interp(arc[-1] - ADAPTER_PX / 2, arc, line[:, k]) for k in (0, 1)])
+    return CableDrawing(line, np.full(len(line), height_m), radius), middle
+
+
+def _render(drawings: list[CableDrawing]) -> np.ndarray:
+    view = render_cables(drawings, SHAPE_HW, load_config().appearance, px_per_m=PX_PER_M, camera_height_m=1.0, rng=np.random.default_rng(0))
+    return view.image
+
+
+@pytest.fixture(scope="module")
+def crossing_an_adapter():
+    """Cable 0 runs left to right into its adapter; cable 1 runs up, across cable 0's adapter, into its own."""
+    first, first_adapter = _with_adapter(_line((60, 150), (560, 150)), 0.004)
+    second, second_adapter = _with_adapter(_line((545, 440), (545, 40)), 0.012)
+    return _render([first, second]), np.array([first_adapter, second_adapter]), (first.points_px[0], second.points_px[0])
+
+
+def test_each_cable_names_its_own_adapter_and_one_it_only_crosses_is_passed(crossing_an_adapter):
+    image, adapters, starts = crossing_an_adapter
+    first, second = inspect_cables(image, starts, adapters, method="analytic")
+    assert (first.adapter_index, first.ended_by, first.passed_adapters) == (0, InspectionEnd.ADAPTER, ())
+    assert (second.adapter_index, second.ended_by, second.passed_adapters) == (1, InspectionEnd.ADAPTER, (0,))
+    assert np.linalg.norm(second.trace_px[-1] - adapters[1]) <= 15.0
+    assert every_cable_at_an_adapter((first, second), len(adapters))
+
+
+def test_a_cable_leaving_the_view_is_reported_as_such_not_matched_to_an_adapter():
+    plugged, adapter = _with_adapter(_line((60, 300), (400, 300)), 0.004)
+    leaving = CableDrawing(_line((100, 100), (700, 100)), np.full(300, 0.004), RADIUS_PX)
+    (result,) = inspect_cables(_render([plugged, leaving]), [leaving.points_px[0]], [adapter], method="analytic")
+    assert (result.adapter_index, result.ended_by) == (None, InspectionEnd.EDGE)
+    assert not every_cable_at_an_adapter((result,), 1)
+    assert adapters_not_reached_once((result,), 1) == (0,)
+    assert draw_inspection(_render([plugged, leaving]), result, [adapter]).shape == (*SHAPE_HW, 3)
+
+
+def test_the_ends_at_adapters_are_not_starts():
+    adapters = [(100.0, 100.0), (300.0, 300.0)]
+    ends = [(110.0, 95.0), (50.0, 400.0), (320.0, 310.0), (500.0, 60.0)]
+    assert free_ends(ends, adapters) == ((50.0, 400.0), (500.0, 60.0))
+
+
+def test_an_inspection_without_adapters_says_so(crossing_an_adapter):
+    image, _, starts = crossing_an_adapter
+    with pytest.raises(ValueError, match="adapters_px is empty"):
+        inspect_cables(image, starts, [])
+    with pytest.raises(ValueError, match="starts_px must be a list of finite"):
+        inspect_cables(image, [(1.0, 2.0, 3.0)], [(5.0, 5.0)])
+
+
+@pytest.mark.slow
+def test_a_simulated_a1_scene_names_each_cables_own_adapter():
+    from benchmarks.tracing import scene_cases
+
+    cases = scene_cases("A1", 500)  # a development seed, outside the benchmark's held-out range
+    results = inspect_cables(cases[0].image, [c.start_xy for c in cases], cases[0].endpoints)  # the learned tracer
+    assert [r.adapter_index for r in results] == [c.cable for c in cases] == [0, 1, 2]
