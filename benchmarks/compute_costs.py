@@ -72,7 +72,7 @@ def report(wall: dict[str, float], cpu: dict[str, float], events: list[dict], lo
     idle = loads is not None and max(loads) <= (os.cpu_count() or 1)
     seen = "not recorded (fitted from existing records)" if loads is None else ", ".join(f"{load:.1f}" for load in loads)
     return (
-        "## Compute cost table of the modelled clock\n\n"
+        "# Compute cost table of the modelled clock\n\n"
         f"Command: `{command}`\n\nMachine: {this_machine()} ({os.cpu_count()} cores); 1-minute load average at the end of each "
         f"session: {seen}. Calls measured: "
         f"{', '.join(f'{call} {count}' for call, count in counts.items())}.\n\n"

@@ -77,7 +77,7 @@ def main(argv: list[str] | None = None) -> int:
     ended = ", ".join(f"{result}: {results.count(result)}" for result in sorted(set(results)))
     command = "python benchmarks/soak.py " + " ".join(sys.argv[1:] if argv is None else argv)
     text = (
-        f"## Soak: {args.sessions} consecutive sessions in one process\n\n"
+        f"# Soak: {args.sessions} consecutive sessions in one process\n\n"
         f"Command: `{command}`; {args.tier} seeds {args.first_seed}-{args.first_seed + args.sessions - 1}, "
         f"{args.max_minutes:g} session minutes each; {time.monotonic() - started:.0f} s wall; machine: {this_machine()}.\n"
         f"Sessions ended: {ended}. Every session ran to its end in this one process.\n\n"
