@@ -63,6 +63,7 @@ def main(argv: list[str] | None = None) -> int:
     from app.backends import SessionSetupError
     from app.session import RECORD_FAILED, run_session
     from app.stopping import StopRequests
+    from behaviours.services import RecordWriteError
     from behaviours.trees import TREE_FACTORIES, create_tree, is_tree_file
     from behaviours.trees.from_xml import TreeFileError, load_tree_file
     from manipulation.demonstration import DemonstrationError
@@ -93,6 +94,9 @@ def main(argv: list[str] | None = None) -> int:
     except SessionSetupError as error:
         print(f"session could not start: {error}", file=sys.stderr)
         return 2
+    except RecordWriteError as error:  # the record could not even be opened: nothing moved
+        print(f"session could not start: its record could not be written: {error}", file=sys.stderr)
+        return EXIT_RECORD_FAILED
     except KeyboardInterrupt:  # before the session's record was open: nothing to finish
         return stops.exit_code or 130
     print(

@@ -2,6 +2,7 @@
 
 import errno
 import os
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -36,6 +37,16 @@ def test_a_summary_that_cannot_be_written_leaves_no_partial_file(tmp_path, monke
     with pytest.raises(RecordWriteError, match="summary.json"):
         record.write_json("summary.json", {"result": "success"})
     assert sorted(p.name for p in record.folder.iterdir() if p.is_file()) == ["events.jsonl", "snapshots.txt"]
+
+
+def test_a_record_that_cannot_be_opened_stops_the_session_before_it_starts(tmp_path, monkeypatch, capsys):
+    def full(self, folder):
+        raise RecordWriteError(errno.ENOSPC, f"cannot write the session record at {folder}: No space left on device")
+
+    monkeypatch.setattr(SessionRecord, "__init__", full)
+    monkeypatch.setattr("app.session.make_backend", lambda config, printer: SimpleNamespace(close=lambda: None))
+    assert main(["--scene", "D1", "--out", str(tmp_path)]) == 74
+    assert "No space left on device" in capsys.readouterr().err
 
 
 @pytest.mark.slow
