@@ -396,7 +396,9 @@ def main(argv: list[str] | None = None) -> None:
     systems = "\n".join(f"- {_description(name)}" for name in present)
     legend = "\n".join(f"- {name}: {meaning}" for name, meaning in OUTCOMES.items())
     picture = plot(episodes, args.tiers, args.max_minutes, Path(args.results).with_suffix(".png"))
-    shown = f"![share untangled against session minutes]({picture.relative_to(RESULTS.parent)})\n\n" if picture else ""
+    root = RESULTS.parents[1]  # BENCHMARKS.md's folder, where the picture's link is read
+    where = None if picture is None else (picture.resolve().relative_to(root) if picture.resolve().is_relative_to(root) else picture)
+    shown = f"![share untangled against session minutes]({where})\n\n" if picture else ""
     paired = paired_table(episodes, args.tiers)
     text = (
         f"Episodes: `{_command(args, present, seeds)}` (appends to {episodes_file.name}; "
