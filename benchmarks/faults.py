@@ -8,8 +8,8 @@ is `benchmarks/untangling.py`'s `run_episode` in a process of its own, so an epi
 or dies counts as crashed, and one still running after --hang-minutes of wall time is killed and
 counts as hung; neither stops the others. Each episode is appended to --results-dir's
 faults_episodes.jsonl as it ends (with the faults the session record says were injected), and a
-rerun skips those already there; faults.md (the table) and faults_notes.md (the command and
-the machine) are rebuilt from that file. Session records go to --out/<fault>/<tier>_s<seed>/.
+rerun skips those already there; faults.md (the table, the command and the machines) is rebuilt
+from that file. Session records go to --out/<fault>/<tier>_s<seed>/.
 """
 
 from __future__ import annotations
@@ -152,11 +152,10 @@ def _successes(runs: list[FaultEpisode]) -> str:
     return f"{sum(e.status == 'ended' and e.episode['outcome'] == 'success' for e in runs)}/{len(runs)}"
 
 
-def notes(episodes: list[FaultEpisode], command: str) -> str:
+def how_it_ran(episodes: list[FaultEpisode], command: str) -> str:
     machines = Counter(e.machine for e in episodes)
     return (
-        f"# Fault benchmark: how it was run\n\nCommand: `{command}`\n\n"
-        f"Machines: {', '.join(f'{m} ({n} episodes)' for m, n in machines.most_common()) or '-'}\n\n"
+        f"Command: `{command}`. Machines: {', '.join(f'{m} ({n} episodes)' for m, n in machines.most_common()) or '-'}. "
         f"Episodes: {len(episodes)}; the session cap, success and the outcomes are those of `benchmarks/untangling.py`. "
         "A session's course depends on the CPU (README), so compare a fault's row with the fault-free one of the same machine.\n"
     )
@@ -171,7 +170,7 @@ def main() -> None:
     parser.add_argument("--max-minutes", type=float, default=15.0, help="each session's cap on the session clock")
     parser.add_argument("--hang-minutes", type=float, default=60.0, help="wall time after which an episode counts as hung and is killed")
     parser.add_argument("--out", type=Path, default=Path("runs/benchmark-faults"))
-    parser.add_argument("--results-dir", type=Path, default=RESULTS, help="where faults_episodes.jsonl, faults.md, faults_notes.md go")
+    parser.add_argument("--results-dir", type=Path, default=RESULTS, help="where faults_episodes.jsonl and faults.md go")
     parser.add_argument("--one", nargs=3, metavar=("FAULT", "TIER", "SEED"), help=argparse.SUPPRESS)  # one episode, in its own process
     args = parser.parse_args()
     if args.one:
@@ -207,10 +206,9 @@ def main() -> None:
         f"Untangling with one injected fault type at a time (`config/presets/faults/<fault>.yaml`, the rate beside it), "
         f"beside fault-free sessions on the same seeds ({', '.join(map(str, seeds))}); sessions capped at {args.max_minutes:g} "
         f"session minutes. Crashed: the episode raised or its process died; hung: killed after {args.hang_minutes:g} wall "
-        f"minutes. See faults_notes.md for the command and the machine.\n\n{table(episodes, args.tiers, faults)}\n"
+        f"minutes.\n\n{table(episodes, args.tiers, faults)}\n\n{how_it_ran(episodes, f'.venv/bin/python {command}')}"
     )
     (args.results_dir / "faults.md").write_text(text)
-    (args.results_dir / "faults_notes.md").write_text(notes(episodes, f".venv/bin/python {command}"))
     print(text)
 
 
