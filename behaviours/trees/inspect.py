@@ -93,15 +93,20 @@ class FindAdapters(JobBehaviour):
         return Status.SUCCESS
 
 
-class InspectCables(JobBehaviour):
-    """Trace the cable at each free end to an adapter, on the worker thread, with a picture of each trace."""
+class InspectionJob(JobBehaviour):
+    """A job over the inspection of the latest look: each free end's trace to the adapters (`inspect_charged`)."""
 
     reads = (keys.OBSERVATION, keys.ENDPOINTS, ADAPTERS)
-    writes = (INSPECTION,)
     unexpected_error_kind = FailureKind.PERCEPTION
 
     def inputs(self):
         return self.blackboard.get(keys.OBSERVATION), self.blackboard.get(keys.ENDPOINTS), self.blackboard.get(ADAPTERS)
+
+
+class InspectCables(InspectionJob):
+    """Trace the cable at each free end to an adapter, on the worker thread, with a picture of each trace."""
+
+    writes = (INSPECTION,)
 
     def work(self, inputs, cancel: threading.Event):
         observation, ends, adapters = inputs

@@ -27,7 +27,7 @@ from behaviours.jobs import JobBehaviour, JobFailed
 from behaviours.manipulation_actions import ManipulationAction
 from behaviours.perception_actions import DetectEndpoints, timed_compute
 from behaviours.session_limits import SessionTimeLimit
-from behaviours.trees.inspect import ADAPTERS, FindAdapters, inspect_charged
+from behaviours.trees.inspect import FindAdapters, InspectionJob, inspect_charged
 from behaviours.trees.subtrees import capture
 from config import AppConfig
 from manipulation.demonstration import Demonstration, DemonstrationAction, DemonstrationError, load_demonstration
@@ -89,15 +89,10 @@ def look(capture_name: str, suffix: str) -> list[py_trees.behaviour.Behaviour]:
     ]
 
 
-class FindTargetCable(JobBehaviour):
+class FindTargetCable(InspectionJob):
     """The free end whose cable reaches an adapter: exactly one must, or which cable to tie is unknown."""
 
-    reads = (keys.OBSERVATION, keys.ENDPOINTS, ADAPTERS)
     writes = (TARGET_END, TARGET_ADAPTER)
-    unexpected_error_kind = FailureKind.PERCEPTION
-
-    def inputs(self):
-        return self.blackboard.get(keys.OBSERVATION), self.blackboard.get(keys.ENDPOINTS), self.blackboard.get(ADAPTERS)
 
     def work(self, inputs, cancel: threading.Event):
         observation, ends, adapters = inputs
