@@ -123,10 +123,6 @@ class SessionClock:
         return charged
 
     @property
-    def modelled(self) -> bool:
-        return self._costs is not None
-
-    @property
     def measured_compute_seconds(self) -> float:
         with self._lock:
             return self._measured_s
