@@ -69,6 +69,14 @@ from behaviours.manipulation_actions import (
 )
 from behaviours.perception_actions import Capture, DetectEndpoints, EstimateState, FindHiddenEnds
 from behaviours.session_limits import CycleLimit, SessionTimeLimit
+from behaviours.trees.inspect import (
+    EachAdapterReachedOnce,
+    EveryTraceAtAnAdapter,
+    FindAdapters,
+    InspectCables,
+    ReportIncomplete,
+    ReportInspection,
+)
 from config import AppConfig
 from perception.topology import KNOT_RULES
 from perception.tracing.result import TraceEnd
@@ -155,6 +163,12 @@ OUR_NODES: dict[str, NodeType] = {
     "SameLookAsLast": NodeType(SameLookAsLast, "Condition", {"move": Attribute(str, choices=REPEATABLE_MOVES)}),
     "MovesStalled": NodeType(MovesStalled, "Condition", {"limit": Attribute(int, minimum=1)}),
     "IsUntangled": NodeType(IsUntangled, "Condition"),
+    "FindAdapters": NodeType(FindAdapters, "Action"),
+    "InspectCables": NodeType(InspectCables, "Action"),
+    "ReportInspection": NodeType(ReportInspection, "Action"),
+    "EveryTraceAtAnAdapter": NodeType(EveryTraceAtAnAdapter, "Condition"),
+    "EachAdapterReachedOnce": NodeType(EachAdapterReachedOnce, "Condition"),
+    "ReportIncomplete": NodeType(ReportIncomplete, "Action"),
 }
 
 NODE_TYPES: dict[str, NodeType] = {**BT_CPP_NODES, **OUR_NODES}

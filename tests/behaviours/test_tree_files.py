@@ -14,7 +14,7 @@ from behaviours.trees.from_xml import TreeFileError, load_tree_file, tree_nodes_
 from config import load_config
 
 XML = Path(__file__).resolve().parents[2] / "behaviours" / "trees" / "xml"
-SHIPPED = ("handloom", "untangle")
+SHIPPED = ("handloom", "inspect", "untangle")
 NOT_PARAMETERS = {"name", "qualified_name", "feedback_message"}
 
 
@@ -201,3 +201,9 @@ def test_a_file_not_in_behaviortree_cpp_4s_format_is_named_so(tmp_path, root, ex
 def test_a_missing_file_is_named(tmp_path):
     with pytest.raises(TreeFileError, match=r"missing\.xml: cannot read the tree file"):
         load_tree_file(tmp_path / "missing.xml", load_config())
+
+
+def test_every_registered_tree_ships_as_a_file_but_the_demonstration_replay():
+    """tie-knot has one subtree per action of its demonstration file, so it has no one file of its own."""
+    assert set(TREE_FACTORIES) - set(SHIPPED) == {"tie-knot"}
+    assert {path.stem for path in XML.glob("*.xml")} == set(SHIPPED)

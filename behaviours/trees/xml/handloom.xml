@@ -126,5 +126,11 @@
       <input_port name="limit" type="int" />
     </Condition>
     <Condition ID="IsUntangled" />
+    <Action ID="FindAdapters" />
+    <Action ID="InspectCables" />
+    <Action ID="ReportInspection" />
+    <Condition ID="EveryTraceAtAnAdapter" />
+    <Condition ID="EachAdapterReachedOnce" />
+    <Action ID="ReportIncomplete" />
   </TreeNodesModel>
 </root>

@@ -1,0 +1,82 @@
+<?xml version="1.0" encoding="UTF-8"?>
+<!-- HANDLOOM's multi-cable inspection, one look and no motion: the same tree as behaviours/trees/inspect.py. -->
+<root BTCPP_format="4" main_tree_to_execute="Inspection">
+  <BehaviorTree ID="Inspection">
+    <Sequence name="Inspection">
+      <Capture name="Capture"/>
+      <FindAdapters name="Find Adapters"/>
+      <DetectEndpoints name="Detect Endpoints"/>
+      <InspectCables name="Inspect Cables"/>
+      <ReportInspection name="Report Inspection"/>
+      <Fallback name="Inspection Verdict">
+        <Sequence name="Every Cable At An Adapter">
+          <EveryTraceAtAnAdapter name="Every Trace At An Adapter?"/>
+          <EachAdapterReachedOnce name="Each Adapter Reached Once?"/>
+        </Sequence>
+        <ReportIncomplete name="Report Cables Not At An Adapter"/>
+      </Fallback>
+    </Sequence>
+  </BehaviorTree>
+
+  <TreeNodesModel>
+    <Decorator ID="SessionTimeLimit">
+      <input_port name="limit_minutes" type="double" />
+    </Decorator>
+    <Decorator ID="CycleLimit">
+      <input_port name="max_cycles" type="int" />
+    </Decorator>
+    <Action ID="StartCycle" />
+    <Action ID="RecoverArms" />
+    <Action ID="Capture" />
+    <Action ID="DetectEndpoints" />
+    <Action ID="FindHiddenEnds" />
+    <Action ID="EstimateState">
+      <input_port name="knot_rule" type="std::string">one of invariants, heuristic</input_port>
+      <input_port name="retry_from_other_end" type="bool" />
+    </Action>
+    <Action ID="MarkUntangled" />
+    <Action ID="PerturbAnywhere" />
+    <Action ID="BringExitingCableIn" />
+    <Action ID="PullEndOffStrand" />
+    <Action ID="PerturbTangle" />
+    <Action ID="PerturbCrowdedStrands" />
+    <Action ID="PerturbUntracedCable" />
+    <Action ID="Expose" />
+    <Action ID="Dilate">
+      <input_port name="partial" type="bool" />
+      <input_port name="near_knot" type="bool" />
+      <input_port name="escalate" type="bool" />
+    </Action>
+    <Action ID="SeparateEndpoints" />
+    <Condition ID="TraceEndedBy">
+      <input_port name="end" type="std::string">one of ENDPOINT, EDGE, RETRACE, FINISHED</input_port>
+    </Condition>
+    <Condition ID="FarEndByLength" />
+    <Condition ID="KnotFound">
+      <input_port name="rule" type="std::string">one of invariants, heuristic</input_port>
+    </Condition>
+    <Condition ID="TraceSkippedCable" />
+    <Condition ID="UntracedCableInView" />
+    <Condition ID="NoKnotOnCompleteTrace">
+      <input_port name="rule" type="std::string">one of invariants, heuristic</input_port>
+      <input_port name="whole_trace" type="bool" />
+      <input_port name="far_end_by_length" type="bool" />
+    </Condition>
+    <Condition ID="RetracedWithoutKnot">
+      <input_port name="rule" type="std::string">one of invariants, heuristic</input_port>
+    </Condition>
+    <Condition ID="SameLookAsLast">
+      <input_port name="move" type="std::string">one of partial_dilation, cage_pinch_dilation</input_port>
+    </Condition>
+    <Condition ID="MovesStalled">
+      <input_port name="limit" type="int" />
+    </Condition>
+    <Condition ID="IsUntangled" />
+    <Action ID="FindAdapters" />
+    <Action ID="InspectCables" />
+    <Action ID="ReportInspection" />
+    <Condition ID="EveryTraceAtAnAdapter" />
+    <Condition ID="EachAdapterReachedOnce" />
+    <Action ID="ReportIncomplete" />
+  </TreeNodesModel>
+</root>
