@@ -32,6 +32,7 @@ class Backend:
     ground_truth: Callable[[], KnotTruth | None]  # None where no ground truth exists (the real robot)
     close: Callable[[], None]
     faults: Any = None  # hardware.sim.faults.FaultLog where faults are injected (config `faults:`), for the session record
+    adapters_px: Callable[[], tuple[tuple[float, float], ...]] = tuple  # the adapters' (x, y) now, where the workcell knows them
 
 
 def make_backend(config: AppConfig, printer=print) -> Backend:
@@ -70,10 +71,30 @@ def backend_from_sim(sim, faults: FaultsConfig | None = None, seed: int = 0) -> 
         truth = ground_truth(sim.world, sim.workspace)
         return KnotTruth(tuple(cable.knot_name for cable in truth.cables), not any(cable.knotted for cable in truth.cables))
 
+    adapters = _adapter_positions(sim.world, sim.workspace)
     if faults is None or not any_faults(faults):
-        return Backend(sim.camera, sim.robot, sim.workspace, knot_truth, sim.robot.close)
+        return Backend(sim.camera, sim.robot, sim.workspace, knot_truth, sim.robot.close, adapters_px=adapters)
     camera, robot, log = with_faults(sim.camera, sim.robot, sim.world, faults, seed)
-    return Backend(camera, robot, sim.workspace, knot_truth, robot.close, faults=log)
+    return Backend(camera, robot, sim.workspace, knot_truth, robot.close, faults=log, adapters_px=adapters)
+
+
+def _adapter_positions(world, workspace: Workspace) -> Callable[[], tuple[tuple[float, float], ...]]:
+    """Each cable's adapter in pixels, from the world's thick (adapter) vertices: the world's, so faults on the camera do not hide them.
+
+    The real cell has no source of them yet (a config list or a detector): there the backend knows
+    none, and the inspection tree stops with `precondition/no_adapters`.
+    """
+
+    def positions() -> tuple[tuple[float, float], ...]:
+        found = []
+        for index in range(world.cable_count):
+            thick = world.cable_radius_profile_m(index) > world.cable_radius_m
+            if thick.any():
+                x, y = workspace.table_to_pixel(world.cable_points_m(index)[thick].mean(axis=0))[0]
+                found.append((float(x), float(y)))
+        return tuple(found)
+
+    return positions
 
 
 def _yumi_backend(config: AppConfig) -> Backend:

@@ -31,7 +31,7 @@ def make_services(config: AppConfig, backend: Backend, record) -> Services:
     return Services(
         camera=backend.camera,
         robot=backend.robot,
-        perception=CablePerception(config, backend.workspace, requirements, adapters_px=adapter_positions(backend)),
+        perception=CablePerception(config, backend.workspace, requirements, adapters_px=backend.adapters_px),
         manipulation=CableManipulation(config, backend, rng, requirements, clock),
         record=record,
         clock=clock,
@@ -45,7 +45,7 @@ class CablePerception:
     def __init__(self, config: AppConfig, workspace: Workspace, requirements, adapters_px: Callable[[], tuple] = lambda: ()):
         self.config, self.workspace, self.requirements = config, workspace, requirements
         self.cable_length_px = config.cable.length_m * workspace.px_per_m
-        self.adapters_px = adapters_px  # the adapters' (x, y) now, as the backend knows them (`adapter_positions`)
+        self.adapters_px = adapters_px  # the adapters' (x, y) now, as the backend knows them (`Backend.adapters_px`)
 
     def detect_endpoints(self, observation: Observation):
         from perception.endpoints import detect_endpoints
@@ -98,30 +98,6 @@ class CablePerception:
             step_px=perception.step_px,
             max_steps=perception.max_steps,
         )
-
-
-def adapter_positions(backend: Backend) -> Callable[[], tuple[tuple[float, float], ...]]:
-    """Where the adapters are, as the backend knows them: in simulation each cable's thick (adapter) vertices, in pixels.
-
-    The real cell has no source of them yet (a config list or a detector), nor has a simulated camera behind injected faults:
-    there, none, and the inspection tree stops with `precondition/no_adapters`.
-    """
-    from hardware.sim.camera import SimCamera
-
-    if not isinstance(backend.camera, SimCamera):
-        return lambda: ()
-    world, workspace = backend.camera.world, backend.workspace
-
-    def positions() -> tuple[tuple[float, float], ...]:
-        found = []
-        for index in range(world.cable_count):
-            thick = world.cable_radius_profile_m(index) > world.cable_radius_m
-            if thick.any():
-                x, y = workspace.table_to_pixel(world.cable_points_m(index)[thick].mean(axis=0))[0]
-                found.append((float(x), float(y)))
-        return tuple(found)
-
-    return positions
 
 
 def grasp_requirements(robot_config: RobotConfig, workspace: Workspace):

@@ -60,3 +60,26 @@ def test_a_d1_session_under_frequent_faults_records_each_and_ends_cleanly(tmp_pa
     assert summary.result in ("success", "time_limit/time_limit"), summary.result
     if "protective_stop" in injected and summary.result != "success":
         assert any(e["type"] == "arms_recovered" for e in events)
+
+
+def test_the_adapters_stay_known_behind_a_faulty_camera():
+    """The inspection's adapters come from the world, not the camera, so camera faults do not hide them."""
+    import numpy as np
+
+    from app.backends import backend_from_sim
+    from hardware.sim.backend import make_sim_backend
+    from hardware.sim.world import SimWorld
+
+    config = load_config(overrides={"cable": {"segments": 30}, "faults": {"frame_black": 1.0}})
+    xs = np.linspace(-0.3, 0.3, 20)
+    world = SimWorld.from_polylines(config, [np.column_stack([xs, np.zeros_like(xs), np.full_like(xs, config.cable.radius_m)])])
+    profile = np.full(31, config.cable.radius_m)
+    profile[-2:] = 2.5 * config.cable.radius_m  # the last vertices carry the adapter, as the scene library draws it
+    world.set_cable_radius_profile(0, profile)
+    sim = make_sim_backend(config, world)
+    faulty, plain = backend_from_sim(sim, config.faults), backend_from_sim(sim)
+    assert faulty.camera is not sim.camera  # the faults are on
+    ((x, y),) = faulty.adapters_px()
+    assert faulty.adapters_px() == plain.adapters_px()
+    end_x, end_y = sim.workspace.table_to_pixel(world.cable_points_m(0)[-1:])[0]
+    assert np.hypot(x - end_x, y - end_y) < 0.03 * sim.workspace.px_per_m
