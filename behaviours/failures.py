@@ -20,7 +20,9 @@ class FailureKind(enum.Enum):
     RECORD = "record"  # the session record could not be written (a full disk): the session stopped
 
 
-SESSION_ENDING_CODES = frozenset({"no_cable"})  # no cable in view: no move can bring it back, so no cycle can help
+# no cycle can help: no cable in view (no move can bring it back), or the real controller stopped (emergency or
+# guard stop, motors off, manual mode: a person must clear it; `hardware.yumi.errors.ControllerStopped`)
+SESSION_ENDING_CODES = frozenset({"no_cable", "controller_stopped"})
 ARMS_STOPPED_CODES = frozenset({"protective_stop"})  # the controller latched a stop: the arms move again only after a reset
 
 

@@ -187,3 +187,15 @@ def test_faults_on_every_move_never_end_the_session_before_its_time_limit(make_s
     status, failures, _ = run(services, tree, max_minutes=1.0, max_cycles=100)
     assert status == Status.FAILURE and failures[-1][:2] == ("time_limit", "time_limit")
     assert robot.robot_seconds >= 60.0 and len(manipulation.calls) >= 12  # one 5 s move a cycle until the minute was spent
+
+
+@pytest.mark.parametrize("tree", TREES)
+def test_a_stopped_controller_ends_the_session_naming_it_instead_of_cycling(make_services, tree):
+    """An emergency stop or motors off on the real cell needs a person: each further cycle would fail the same way."""
+    robot = FakeRobot()
+    stopped = Outcome(ok=False, reason="controller_stopped", message="the controller is in state 'emergencystop'")
+    services = make_services(knot_then_none(), ScriptedManipulation(robot, [stopped]), robot)
+    status, failures, board = run(services, tree)
+    assert status == Status.FAILURE and board.get(keys.CYCLE) == 1
+    assert services.manipulation.calls == ["dilation"]
+    assert [code for _, code, _ in failures] == ["controller_stopped"]
