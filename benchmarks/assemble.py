@@ -17,6 +17,7 @@ SECTIONS = [  # (title, result files: the first as the section's body, any furth
     ("Simulated workcell: scene generation", ["scene_generation.md"]),
     ("Learned models: held-out accuracy and speed", ["learning_eval.md"]),
     ("Tracing", ["tracing.md", ("Image-border buffer", "tracing_edge.md"), ("Speed inside the library", "trace_speed.md")]),
+    ("Tracing: appearance variations and a held-out picture family", ["tracer_families.md"]),
     ("Cable state: over/under, knot detection, endpoints, time", ["perception_state.md"]),
     ("Multi-cable inspection", ["inspection.md"]),
     ("Manipulation primitives", ["manipulation.md"]),

@@ -7,6 +7,8 @@ spacing (image pixels, x = column, y = row). The families target the tracer's kn
   - "parallel": the curve folds back (a hairpin) or a second stretch runs beside an earlier one,
     a few pixels apart, so near-parallel strands are common;
   - "dense": a run of anchors is confined to a small disc, so crossings pile up as in a knot.
+Any family may also get tight loops spliced in (`loop_probability`): a cable that curls round a few
+cable widths and crosses itself, where the tracer's RETRACE stop fired on real-looking cables.
 Scale: the simulated camera sees ~1 px per mm, so anchors 30-110 px apart give bends of a few cm.
 """
 
@@ -35,7 +37,12 @@ class CurveSpec:
     max_turn_rad: float = 2.1  # heading change between anchor chords (bezier, parallel)
     dense_turn_rad: float = 2.6
     parallel_gap_px: tuple[float, float] = (1.0, 14.0)  # free space between the two surfaces
+    touching_probability: float = 0.0  # parallel family: the two passes lie against each other (no gap)
     max_step_turn_deg: float = 60.0  # per SPACING_PX step: a bend radius under ~2 px is a kink
+    loop_probability: float = 0.0  # a curve gets tight loops spliced in
+    loops: tuple[int, int] = (1, 2)  # how many, when it does
+    loop_radius_widths: tuple[float, float] = (3.0, 6.0)  # loop radius in cable widths (diameters)
+    loop_pitch: tuple[float, float] = (0.3, 0.65)  # advance per turn / (2 pi loop radius): below 1 it crosses itself
 
 
 def random_curve(family: str, rng: np.random.Generator, spec: CurveSpec, radius_px: float) -> np.ndarray:
@@ -49,6 +56,8 @@ def random_curve(family: str, rng: np.random.Generator, spec: CurveSpec, radius_
     draw = {"bezier": _bezier, "parallel": _parallel, "dense": _dense}[family]
     for _ in range(_REDRAWS):
         curve = draw(rng, spec, radius_px)
+        if spec.loop_probability > 0 and rng.random() < spec.loop_probability:
+            curve = with_loops(curve, rng, spec, radius_px)
         if max_step_turn_deg(curve) <= spec.max_step_turn_deg:
             break
     return curve
@@ -159,7 +168,8 @@ def _parallel(rng: np.random.Generator, spec: CurveSpec, radius_px: float) -> np
     tangent = np.gradient(base, axis=0)
     tangent /= np.maximum(np.linalg.norm(tangent, axis=1, keepdims=True), 1e-9)
     normal = rng.choice([-1.0, 1.0]) * np.column_stack([-tangent[:, 1], tangent[:, 0]])
-    offset = 2 * radius_px + rng.uniform(*spec.parallel_gap_px)
+    touching = spec.touching_probability > 0 and rng.random() < spec.touching_probability
+    offset = 2 * radius_px + (0.0 if touching else rng.uniform(*spec.parallel_gap_px))
     beside = base + offset * normal
     if rng.random() < 0.6:  # hairpin: fold back beside the stretch
         tip = base[-1] + 0.5 * offset * (tangent[-1] + normal[-1])
@@ -193,3 +203,35 @@ def _dense(rng: np.random.Generator, spec: CurveSpec, radius_px: float) -> np.nd
         inner.append(point)
     lead_out = _step(inner[-1], heading, rng, spec, radius + 30, radius + 120, spec.max_turn_rad)
     return resample(bezier_through(np.vstack([lead_in, inner, lead_out]), rng), SPACING_PX)
+
+
+def with_loops(curve: np.ndarray, rng: np.random.Generator, spec: CurveSpec, radius_px: float) -> np.ndarray:
+    """The curve with `spec.loops` tight loops spliced in, each a prolate trochoid that crosses itself once.
+
+    At a random arc position the curve is cut, a loop of radius b (`loop_radius_widths` cable widths)
+    advancing a = b x pitch per radian is inserted tangent to the curve, and the rest of the curve
+    follows on from the loop's end, turned to keep its heading continuous.
+    """
+    for _ in range(int(rng.integers(spec.loops[0], spec.loops[1] + 1))):
+        arc = arc_length(curve)
+        b = 2 * radius_px * rng.uniform(*spec.loop_radius_widths)
+        a = b * rng.uniform(*spec.loop_pitch)
+        span = 2 * np.pi * a
+        if arc[-1] < span + 40.0:  # too short to take the loop 20 px clear of either end
+            break
+        start = rng.uniform(20.0, arc[-1] - span - 20.0)
+        i, j = (int(np.searchsorted(arc, s)) for s in (start, start + span))
+        heading_in, heading_out = (_unit(curve[k + 1] - curve[k - 1]) for k in (i, j))
+        side = rng.choice([-1.0, 1.0])
+        normal = side * np.array([-heading_in[1], heading_in[0]])
+        theta = np.linspace(0.0, 2 * np.pi, max(16, int(2 * np.pi * (a + b))))[:, None]
+        loop = curve[i] + (a * theta + b * np.sin(theta)) * heading_in + b * (1 - np.cos(theta)) * normal
+        turn = np.arctan2(heading_in[1], heading_in[0]) - np.arctan2(heading_out[1], heading_out[0])
+        rotation = np.array([[np.cos(turn), -np.sin(turn)], [np.sin(turn), np.cos(turn)]])
+        tail = (curve[j + 1 :] - curve[j]) @ rotation.T + loop[-1]
+        curve = resample(np.vstack([curve[:i], loop, tail]), SPACING_PX)
+    return curve
+
+
+def _unit(vector: np.ndarray) -> np.ndarray:
+    return vector / max(float(np.linalg.norm(vector)), 1e-9)

@@ -3,7 +3,8 @@
 Layout of `data/<name>/` (FORMAT_VERSION = 1):
   manifest.json   {"format": "handloom-synth", "format_version": 1, "images": N,
                    "shards": [{"file": "shard-00000.npz", "images": n, "seed": [seed, shard]}],
-                   "spec": {...the SynthSpec...}, "command": "...", "created_utc": "..."}
+                   "spec": {"name": "sim-look" | "randomised", ...every field of that SynthSpec...},
+                   "command": "...", "created_utc": "..."}
   shard-XXXXX.npz arrays, n images per shard:
     format_version      () int64
     png                 (bytes,) uint8   PNG files of the noise-free greyscale images, back to back

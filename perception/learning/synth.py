@@ -7,8 +7,12 @@ label is read back from the render (which visit's pixels the camera sees at the 
 can never disagree with the image; crossings a third strand covers are marked ambiguous. Scale
 matches the simulated camera: 1 px per mm, camera 1 m above the table.
 
-Images are stored noise-free; `augment` adds the paper's sensor-like noise to each training crop,
-so every epoch sees fresh noise and the stored PNGs stay small.
+Two distributions (`SYNTH_SPECS`, chosen by `generate --spec`): "sim-look", the sim camera's own
+look (what the committed checkpoints were trained on: stored noise-free, `augment` adds the paper's
+sensor-like noise to each training crop), and "randomised", which adds thin to thick cables, tight
+loops, touching strands, cables that cross each other often and a randomised look
+(`perception.learning.appearance`: shading, textures, shadows, light, sensor noise). Every range
+lives in these specs and is written into the data set's manifest.
 """
 
 from __future__ import annotations
@@ -19,6 +23,7 @@ import numpy as np
 
 from config import AppearanceConfig
 from hardware.sim.rendering import CableDrawing, RenderedView, render_cables
+from perception.learning.appearance import AppearanceSpec, Look, draw_look, paint
 from perception.learning.curves import FAMILIES, CurveSpec, arc_length, random_curve
 
 PX_PER_M = 1000.0  # the simulated camera: 1032 px across 1 m of table
@@ -43,6 +48,20 @@ class SynthSpec:
     lift_per_diameter: tuple[float, float] = (0.9, 1.3)  # over strand height / cable diameter
     lift_sigma_px: tuple[float, float] = (8.0, 16.0)  # arc length of the smooth rise
     min_over_share: float = 0.67  # below this (e.g. a third strand on top) a crossing is ambiguous
+    cross_other_probability: float = 0.0  # a second or third cable is moved to pass through an earlier one
+    appearance: AppearanceSpec | None = None  # None: the sim camera's look only
+
+
+RANDOMISED = SynthSpec(
+    curves=CurveSpec(touching_probability=0.3, loop_probability=0.35),
+    cable_count_weights=(0.35, 0.35, 0.3),
+    radius_px=(2.0, 7.0),  # cable widths 4-14 px
+    cross_other_probability=0.8,
+    appearance=AppearanceSpec(),
+)
+SYNTH_SPECS = {"sim-look": SynthSpec(), "randomised": RANDOMISED}
+_CROSS_TRIES = 10
+_MIN_INSIDE_SHARE = 0.8  # a moved cable keeps at least this share of its points on the canvas
 
 
 @dataclass(frozen=True)
@@ -71,9 +90,10 @@ class Crossing(Intersection):
 
 @dataclass(frozen=True)
 class SynthImage:
-    image: np.ndarray  # (H, W) uint8, noise-free
+    image: np.ndarray  # (H, W) uint8: noise-free in the sim's look; a randomised look carries its sensor noise
     traces: tuple[np.ndarray, ...]  # per cable (N, 2) float32 centreline, ordered
     crossings: tuple[Crossing, ...]
+    radii_px: tuple[float, ...] = ()  # per cable, as drawn (not stored in a data set's shards)
 
 
 @dataclass(frozen=True)
@@ -86,10 +106,16 @@ class SynthScene:
     intersections: tuple[Intersection, ...]
     planned_a_over: tuple[bool, ...]
     appearance: AppearanceConfig
+    look: Look | None = None  # a randomised look painted over the render (None: the sim camera's look)
 
     def render(self, shape_hw: tuple[int, int]) -> RenderedView:
+        """The z-buffered view; with a `look`, its image is repainted in that look (labels unchanged)."""
         cables = [CableDrawing(t, h, r) for t, h, r in zip(self.traces, self.heights_m, self.radii_px)]
-        return render_cables(cables, shape_hw, self.appearance, px_per_m=PX_PER_M, camera_height_m=CAMERA_HEIGHT_M, rng=None)
+        view = render_cables(cables, shape_hw, self.appearance, px_per_m=PX_PER_M, camera_height_m=CAMERA_HEIGHT_M, rng=None)
+        if self.look is None:
+            return view
+        image = paint(view, cables, self.look, px_per_m=PX_PER_M, camera_height_m=CAMERA_HEIGHT_M)
+        return RenderedView(image, view.depth_m, view.cable_index, view.arc_length_px)
 
 
 def synth_scene(rng: np.random.Generator, spec: SynthSpec = SynthSpec()) -> SynthScene:
@@ -98,10 +124,18 @@ def synth_scene(rng: np.random.Generator, spec: SynthSpec = SynthSpec()) -> Synt
     radii = [float(rng.uniform(*spec.radius_px)) for _ in range(count)]
     families = rng.choice(FAMILIES, size=count, p=_normalised(spec.family_weights))
     traces = [random_curve(str(f), rng, spec.curves, r) for f, r in zip(families, radii)]
+    if spec.cross_other_probability > 0:
+        for k in range(1, count):
+            if rng.random() < spec.cross_other_probability:
+                traces[k] = _through_earlier(traces[k], traces[:k], rng, spec.curves.canvas_hw)
     intersections = find_all_crossings(traces)
     planned = tuple(bool(rng.random() < 0.5) for _ in intersections)
     heights = _lift_over_strands(traces, intersections, planned, radii, rng, spec)
-    return SynthScene(tuple(traces), tuple(heights), tuple(radii), tuple(intersections), planned, _appearance(rng, spec))
+    appearance = _appearance(rng, spec)
+    look = None
+    if spec.appearance is not None and not rng.random() < spec.appearance.plain_share:
+        look = draw_look(rng, spec.appearance, count)
+    return SynthScene(tuple(traces), tuple(heights), tuple(radii), tuple(intersections), planned, appearance, look)
 
 
 def synth_image(rng: np.random.Generator, spec: SynthSpec = SynthSpec()) -> SynthImage:
@@ -110,7 +144,25 @@ def synth_image(rng: np.random.Generator, spec: SynthSpec = SynthSpec()) -> Synt
     view = scene.render(spec.curves.canvas_hw)
     arcs = [arc_length(t) for t in scene.traces]
     crossings = tuple(label_crossing(view, arcs, scene.radii_px, c) for c in scene.intersections)
-    return SynthImage(view.image, tuple(t.astype(np.float32) for t in scene.traces), crossings)
+    return SynthImage(view.image, tuple(t.astype(np.float32) for t in scene.traces), crossings, scene.radii_px)
+
+
+def _through_earlier(curve: np.ndarray, earlier: list[np.ndarray], rng: np.random.Generator, canvas_hw: tuple[int, int]) -> np.ndarray:
+    """The curve moved so a point of its middle lies on a point of an earlier cable's middle (so they cross).
+
+    A move that would put more than 1 - _MIN_INSIDE_SHARE of it off the canvas is redrawn; the
+    curve stays where it was if no move keeps it in view.
+    """
+    height, width = canvas_hw
+    for _ in range(_CROSS_TRIES):
+        target = earlier[int(rng.integers(len(earlier)))]
+        on_target = target[int(rng.integers(len(target) // 5, max(len(target) * 4 // 5, len(target) // 5 + 1)))]
+        own = curve[int(rng.integers(len(curve) // 5, max(len(curve) * 4 // 5, len(curve) // 5 + 1)))]
+        moved = curve + (on_target - own)
+        inside = (moved[:, 0] >= 0) & (moved[:, 0] < width) & (moved[:, 1] >= 0) & (moved[:, 1] < height)
+        if inside.mean() >= _MIN_INSIDE_SHARE:
+            return moved
+    return curve
 
 
 def find_all_crossings(traces: list[np.ndarray]) -> list[Intersection]:

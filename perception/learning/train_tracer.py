@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import time
+from pathlib import Path
 
 import numpy as np
 import torch
@@ -19,6 +20,7 @@ from torch.nn import functional as F
 from tqdm import tqdm
 
 from perception.learning.dataset import SynthDataset
+from perception.learning.inference import read_checkpoint
 from perception.learning.models import TRACER_CONFIGS, TracerUNet, parameter_count
 from perception.learning.samples import SampleSpec, TracerSamples, tracer_sample_set
 from perception.learning.training import (
@@ -82,6 +84,8 @@ def train(args: argparse.Namespace, command: str) -> dict:
     val_images = min(len(val_data), max(1, args.val_samples // 4))
     val_set = tracer_sample_set(val_data, range(val_images), 4, args.seed + 1, spec, "val samples")
     model = TracerUNet(TRACER_CONFIGS[args.model])
+    if args.init:
+        model.load_state_dict(initial_weights(args.init, args.model))
     optimiser = torch.optim.AdamW(model.parameters(), lr=args.lr, weight_decay=1e-4)
     steps = args.epochs * int(np.ceil(len(train_set) / args.batch))
     schedule = torch.optim.lr_scheduler.OneCycleLR(optimiser, max_lr=args.lr, total_steps=steps, pct_start=0.15)
@@ -116,10 +120,19 @@ def train(args: argparse.Namespace, command: str) -> dict:
     return {"best": best, "history": history}
 
 
+def initial_weights(path: Path, model_name: str) -> dict:
+    """The weights of a tracer checkpoint to start from (fine-tuning); it must be of the model being trained."""
+    checkpoint = read_checkpoint(Path(path), "tracer")
+    if checkpoint.get("model_name") != model_name:
+        raise SystemExit(f"--init {path} holds a {checkpoint.get('model_name')!r} tracer, not the {model_name!r} model being trained")
+    return checkpoint["state_dict"]
+
+
 def parser() -> argparse.ArgumentParser:
     p = training_parser(__doc__, out="perception/models/tracer.pt", checkpoint_dir="runs/train_tracer", epochs=3, models=TRACER_CONFIGS)
     p.add_argument("--train-samples", type=int, default=100_000)
     p.add_argument("--val-samples", type=int, default=4000)
+    p.add_argument("--init", type=Path, help="start from this tracer checkpoint's weights (fine-tuning) instead of random ones")
     return p
 
 

@@ -70,6 +70,7 @@ def data_record(dataset: SynthDataset, used_images: int) -> dict:
         "images_used": used_images,
         "seed": manifest["shards"][0]["seed"][0] if manifest["shards"] else None,
         "command": manifest["command"],
+        "spec": manifest["spec"].get("name", "sim-look"),  # data sets written before specs had names are sim-look
     }
 
 
