@@ -196,9 +196,6 @@ def main() -> None:
     parser.add_argument("--scenes-file", type=Path, default=SCENES_FILE, help="JSONL of finished scenes (a rerun skips them)")
     parser.add_argument("--report-only", action="store_true", help="run no scene: write inspection.md from the scenes file as it is")
     args = parser.parse_args()
-    import torch
-
-    torch.set_num_threads(1)
     tiers, methods = tuple(t for t in MULTI_TIERS if t in args.tiers), tuple(args.methods)
     seeds = range(FIRST_SEED, FIRST_SEED + args.scenes)
     command = f"`.venv/bin/python benchmarks/inspection.py {' '.join(sys.argv[1:])}`".replace(" `", "`")

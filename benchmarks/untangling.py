@@ -84,9 +84,6 @@ class Episode:
 
 def run_episode(system: str, tier: str, seed: int, out_dir: str, max_minutes: float) -> Episode:
     """One session of the preset `system`, its record under `out_dir/<system>/`."""
-    import torch
-
-    torch.set_num_threads(1)
     from app.session import run_session
 
     session = {"scene": tier, "seed": seed, "out_dir": str(Path(out_dir) / system), "snapshots": "none", "max_minutes": max_minutes}

@@ -112,7 +112,6 @@ def test_an_episode_runs_its_presets_settings_and_files_its_record_under_the_pre
         return ran  # stands in for the summary, which episode_of reads
 
     monkeypatch.setattr("app.session.run_session", run_session)
-    monkeypatch.setattr("torch.set_num_threads", lambda n: None)  # the episode's worker setting, not this process's
     monkeypatch.setattr(untangling, "_scene_knots", lambda config: 1)
     monkeypatch.setattr(untangling, "asdict", lambda summary: summary)
     monkeypatch.setattr(untangling, "episode_of", lambda system, minutes, knots, summary, machine: (system, minutes))
