@@ -6,6 +6,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
+
 from config import AppConfig
 from config.schema import FaultsConfig
 from hardware.interfaces import BimanualRobot, Camera
@@ -81,8 +83,7 @@ def backend_from_sim(sim, faults: FaultsConfig | None = None, seed: int = 0) -> 
 def _adapter_positions(world, workspace: Workspace) -> Callable[[], tuple[tuple[float, float], ...]]:
     """Each cable's adapter in pixels, from the world's thick (adapter) vertices: the world's, so faults on the camera do not hide them.
 
-    The real cell has no source of them yet (a config list or a detector): there the backend knows
-    none, and the inspection tree stops with `precondition/no_adapters`.
+    The real cell's come from `yumi.adapters_m` instead (`_fixed_adapters`).
     """
 
     def positions() -> tuple[tuple[float, float], ...]:
@@ -104,4 +105,14 @@ def _yumi_backend(config: AppConfig) -> Backend:
         yumi = make_yumi_backend(config)
     except YumiUnavailable as error:
         raise SessionSetupError(str(error)) from None
-    return Backend(yumi.camera, yumi.robot, yumi.workspace, lambda: None, yumi.close)
+    return Backend(yumi.camera, yumi.robot, yumi.workspace, lambda: None, yumi.close, adapters_px=_fixed_adapters(config, yumi.workspace))
+
+
+def _fixed_adapters(config: AppConfig, workspace: Workspace) -> Callable[[], tuple[tuple[float, float], ...]]:
+    """The real cell's adapters, where `yumi.adapters_m` lists them (fixed ports on the rig), in the camera's pixels."""
+    adapters_m = config.yumi.adapters_m
+    if not adapters_m:
+        return tuple
+    pixels = workspace.table_to_pixel(np.array([(x, y, 0.0) for x, y in adapters_m]))
+    found = tuple((float(x), float(y)) for x, y in pixels)
+    return lambda: found

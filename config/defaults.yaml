@@ -105,3 +105,4 @@ yumi:                    # the real workcell; unused in simulation
   camera_timeout_s: 10.0        # trigger to frame: a scan plus transfer takes 0.5-3 s
   camera_calibration_file: ""   # written by `python -m hardware.yumi.calibration solve`; "" = camera straight down at table_from_camera_xyz_m
   table_from_camera_xyz_m: [0.0, 0.0, 1.0]   # without a calibration file only
+  adapters_m: []        # per cell: table-frame [x, y] of each adapter (port) the cables plug into, e.g. [[0.3, -0.2], [0.3, 0.0]]; the inspect and tie-knot trees trace to these

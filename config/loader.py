@@ -94,6 +94,10 @@ def _build(cls, data: Mapping, sources: dict, prefix: str):
 def _check(value: Any, kind, rules: Mapping, source: str, path: str):
     if typing.get_origin(kind) is tuple:
         members = typing.get_args(kind)
+        if len(members) == 2 and members[1] is Ellipsis:  # tuple[X, ...]: a list of any length
+            if not isinstance(value, (list, tuple)):
+                raise ConfigError(source, path, "a list", value)
+            return tuple(_check(v, members[0], {}, source, f"{path}[{i}]") for i, v in enumerate(value))
         if not isinstance(value, (list, tuple)) or len(value) != len(members):
             raise ConfigError(source, path, f"a list of {len(members)} numbers", value)
         return tuple(_check(v, t, {}, source, f"{path}[{i}]") for i, (v, t) in enumerate(zip(value, members)))

@@ -159,6 +159,7 @@ class YumiConfig:
     camera_timeout_s: float = bounded(0.5, 60.0)
     camera_calibration_file: str
     table_from_camera_xyz_m: tuple[float, float, float]
+    adapters_m: tuple[tuple[float, float], ...]  # the adapters the cables plug into, table frame (x, y), for inspect and tie-knot
 
 
 @dataclass(frozen=True)

@@ -35,6 +35,8 @@ def test_user_file_overrides_only_what_it_names(tmp_path):
         ("cable:\n  segments: 10.5\n", "cable.segments", "int"),
         ("appearance:\n  texture: plaid\n", "appearance.texture", "smooth"),
         ("robot:\n  left_base_m: [1]\n", "robot.left_base_m", "2 numbers"),
+        ("yumi:\n  adapters_m: [[0.3, -0.2], [0.1]]\n", "yumi.adapters_m[1]", "2 numbers"),
+        ("yumi:\n  adapters_m: 0.3\n", "yumi.adapters_m", "a list"),
         ("camera: 3\n", "camera", "mapping"),
         ("nonsense:\n  a: 1\n", "nonsense", "known key"),
     ],

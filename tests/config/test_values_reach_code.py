@@ -728,3 +728,18 @@ def test_session_demonstration_is_the_file_the_tie_knot_tree_replays(tmp_path):
         run_tree(config, perception, manipulation, robot)
         calls[count] = (manipulation.calls, [by for _, by in manipulation.mapped])
     assert calls == {1: (["pick_and_place"], ["arc_length"]), 2: (["pick_and_place"] * 2, ["arc_length"] * 2)}
+
+
+def test_yumi_adapters_m_are_what_the_real_cells_inspection_traces_to():
+    from app.backends import _fixed_adapters
+    from hardware.workspace import Workspace
+
+    def adapters(listed):
+        config = load_config(overrides={"yumi": {"adapters_m": listed}})
+        return _fixed_adapters(config, Workspace.from_config(config))()
+
+    workspace = Workspace.from_config(load_config())
+    assert adapters([]) == ()
+    one, two = adapters([[0.3, -0.2]]), adapters([[0.3, -0.2], [-0.1, 0.05]])
+    np.testing.assert_allclose(one, workspace.table_to_pixel(np.array([[0.3, -0.2, 0.0]])))
+    assert len(two) == 2 and two[0] == one[0] and two[1] != one[0]
