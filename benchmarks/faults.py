@@ -1,6 +1,7 @@
 """Fault benchmark: untangling sessions with one injected fault type at a time, beside fault-free ones.
 
     .venv/bin/python benchmarks/faults.py --tiers D1 D2 --seeds 2000 2001 2002 --workers 2
+    .venv/bin/python benchmarks/faults.py ... --address auto     # on a running Ray cluster
 
 A fault type F runs as the preset `config/presets/faults/F.yaml`, which sets that one rate (a
 realistic one; the report lists each); `none` runs the shipped defaults, fault-free. Each episode
@@ -20,7 +21,6 @@ import subprocess
 import sys
 import time
 from collections import Counter
-from concurrent.futures import ThreadPoolExecutor, as_completed
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -29,6 +29,7 @@ import yaml
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from benchmarks import presets  # noqa: E402
+from benchmarks.sweep import JobError, run_sweep  # noqa: E402
 from benchmarks.untangling import run_episode, this_machine  # noqa: E402
 
 RESULTS = Path(__file__).resolve().parent / "results"
@@ -161,18 +162,19 @@ def how_it_ran(episodes: list[FaultEpisode], command: str) -> str:
     )
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--tiers", nargs="+", default=["D1", "D2"])
     parser.add_argument("--seeds", type=int, nargs="+", help="the scenes' seeds (the untangling benchmark's start at 2000)")
     parser.add_argument("--faults", nargs="+", choices=[FAULT_FREE, *fault_types()], default=[FAULT_FREE, *fault_types()])
-    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--workers", type=int, default=2, help="CPUs of the local Ray (one episode each)")
+    parser.add_argument("--address", help="a running Ray cluster to run on instead (e.g. auto, or ray://HEAD:10001)")
     parser.add_argument("--max-minutes", type=float, default=15.0, help="each session's cap on the session clock")
     parser.add_argument("--hang-minutes", type=float, default=60.0, help="wall time after which an episode counts as hung and is killed")
     parser.add_argument("--out", type=Path, default=Path("runs/benchmark-faults"))
     parser.add_argument("--results-dir", type=Path, default=RESULTS, help="where faults_episodes.jsonl and faults.md go")
     parser.add_argument("--one", nargs=3, metavar=("FAULT", "TIER", "SEED"), help=argparse.SUPPRESS)  # one episode, in its own process
-    args = parser.parse_args()
+    args = parser.parse_args(argv)
     if args.one:
         fault, tier, seed = args.one
         print(json.dumps(run_one(fault, tier, int(seed), args.out, args.max_minutes)))
@@ -190,17 +192,19 @@ def main() -> None:
         if (fault, tier, seed, args.max_minutes) not in done
     ]
     print(f"{len(jobs)} episodes to run ({len(args.seeds) * len(args.tiers) * len(args.faults) - len(jobs)} already in {episodes_file})")
-    with ThreadPoolExecutor(max_workers=args.workers) as pool:
-        futures = [pool.submit(run_in_process, *job, args.out, args.max_minutes, 60.0 * args.hang_minutes) for job in jobs]
-        for future in as_completed(futures):
-            episode = future.result()
-            with episodes_file.open("a") as out:
-                out.write(json.dumps(asdict(episode)) + "\n")
-            outcome = episode.episode["outcome"] if episode.episode else episode.error
-            print(f"{episode.fault} {episode.tier} seed {episode.seed}: {episode.status} ({outcome})", flush=True)
+    calls = [(*job, args.out, args.max_minutes, 60.0 * args.hang_minutes) for job in jobs]
+    for (fault, tier, seed, *_), episode in run_sweep(run_in_process, calls, workers=args.workers, address=args.address, desc="episodes"):
+        if isinstance(episode, JobError):  # the task itself failed twice (its Ray worker died), not the episode's process
+            episode = FaultEpisode(
+                fault, rate(fault), tier, seed, args.max_minutes, "crashed", None, {}, episode.message, 0.0, this_machine()
+            )
+        with episodes_file.open("a") as out:
+            out.write(json.dumps(asdict(episode)) + "\n")
+        outcome = episode.episode["outcome"] if episode.episode else episode.error
+        print(f"{episode.fault} {episode.tier} seed {episode.seed}: {episode.status} ({outcome})", flush=True)
     episodes = [e for e in load(episodes_file) if e.tier in args.tiers and e.max_minutes == args.max_minutes]
     faults = [f for f in [FAULT_FREE, *fault_types()] if any(e.fault == f for e in episodes)]
-    command = " ".join(["benchmarks/faults.py", *sys.argv[1:]])
+    command = " ".join(["benchmarks/faults.py", *(sys.argv[1:] if argv is None else argv)])
     seeds = sorted({e.seed for e in episodes})
     text = (
         f"Untangling with one injected fault type at a time (`config/presets/faults/<fault>.yaml`, the rate beside it), "
