@@ -12,7 +12,7 @@ def test_every_section_has_a_result_file_or_says_it_was_not_run(tmp_path, monkey
     (tmp_path / "tracing.md").write_text("# Tracing\n\nfigures\n\n## By tier\n\nrows\n")
     (tmp_path / "tracing_notes.md").write_text("where it ran\n")
     page = assemble.page()
-    tracing = page[page.index("## Tracing\n") : page.index("## Cable state")]
+    tracing = page[page.index("## Tracing\n") : page.index("## Tracing: appearance")]
     assert tracing == (
         "## Tracing\n\nfigures\n\n### By tier\n\nrows\n\nwhere it ran\n\n### Image-border buffer\n\nNot run yet.\n\n"
         "### Speed inside the library\n\nNot run yet.\n\n"
