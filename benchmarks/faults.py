@@ -4,9 +4,10 @@
     .venv/bin/python benchmarks/faults.py ... --address auto     # on a running Ray cluster
 
 A fault type F runs as the preset `config/presets/faults/F.yaml`, which sets that one rate (a
-realistic one; the report lists each); `none` runs the shipped defaults, fault-free. Each episode
-is `benchmarks/untangling.py`'s `run_episode` in a process of its own, so an episode that raises
-or dies counts as crashed, and one still running after --hang-minutes of wall time is killed and
+realistic one; the report lists each); `none` runs the shipped defaults, fault-free. Episodes run as
+Ray tasks (`benchmarks/sweep.py`: a local Ray of --workers CPUs, or a cluster with --address); each
+task runs `benchmarks/untangling.py`'s `run_episode` in a process of its own, so an episode that
+raises or dies counts as crashed, and one still running after --hang-minutes of wall time is killed and
 counts as hung; neither stops the others. Each episode is appended to --results-dir's
 faults_episodes.jsonl as it ends (with the faults the session record says were injected), and a
 rerun skips those already there; faults.md (the table, the command and the machines) is rebuilt

@@ -68,13 +68,14 @@ def test_the_adapters_stay_known_behind_a_faulty_camera():
 
     from app.backends import backend_from_sim
     from hardware.sim.backend import make_sim_backend
+    from hardware.sim.scenes.scene import ADAPTER_RADII
     from hardware.sim.world import SimWorld
 
     config = load_config(overrides={"cable": {"segments": 30}, "faults": {"frame_black": 1.0}})
     xs = np.linspace(-0.3, 0.3, 20)
     world = SimWorld.from_polylines(config, [np.column_stack([xs, np.zeros_like(xs), np.full_like(xs, config.cable.radius_m)])])
     profile = np.full(31, config.cable.radius_m)
-    profile[-2:] = 2.5 * config.cable.radius_m  # the last vertices carry the adapter, as the scene library draws it
+    profile[-2:] = ADAPTER_RADII * config.cable.radius_m  # the last vertices carry the adapter, as the scene library draws it
     world.set_cable_radius_profile(0, profile)
     sim = make_sim_backend(config, world)
     faulty, plain = backend_from_sim(sim, config.faults), backend_from_sim(sim)
