@@ -65,9 +65,9 @@ class Demonstration:
     actions: tuple[DemonstrationAction, ...]
     description: str = ""
 
-    def crossings_after(self, index: int) -> int:
-        """The crossing count the trace must show after action `index`: the next action's, or the final one."""
-        return self.actions[index + 1].crossings_before if index + 1 < len(self.actions) else self.final_crossings
+    def crossings_before(self, step: int) -> int:
+        """The crossing count the trace must show before action `step` (0-based); `step == len(actions)`: after the last."""
+        return self.actions[step].crossings_before if step < len(self.actions) else self.final_crossings
 
 
 def load_demonstration(path: str | Path) -> Demonstration:

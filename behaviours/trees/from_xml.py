@@ -77,6 +77,7 @@ from behaviours.trees.inspect import (
     ReportIncomplete,
     ReportInspection,
 )
+from behaviours.trees.tie_knot import FindTargetCable, MapAction, MatchesDemonstration, PickAndPlace, ReplayDemonstration, TraceTargetCable
 from config import AppConfig
 from perception.topology import KNOT_RULES
 from perception.tracing.result import TraceEnd
@@ -169,6 +170,12 @@ OUR_NODES: dict[str, NodeType] = {
     "EveryTraceAtAnAdapter": NodeType(EveryTraceAtAnAdapter, "Condition"),
     "EachAdapterReachedOnce": NodeType(EachAdapterReachedOnce, "Condition"),
     "ReportIncomplete": NodeType(ReportIncomplete, "Action"),
+    "ReplayDemonstration": NodeType(ReplayDemonstration, "Decorator", {"demonstration": Attribute(str)}),
+    "FindTargetCable": NodeType(FindTargetCable, "Action"),
+    "TraceTargetCable": NodeType(TraceTargetCable, "Action"),
+    "MatchesDemonstration": NodeType(MatchesDemonstration, "Condition"),
+    "MapAction": NodeType(MapAction, "Action"),
+    "PickAndPlace": NodeType(PickAndPlace, "Action"),
 }
 
 NODE_TYPES: dict[str, NodeType] = {**BT_CPP_NODES, **OUR_NODES}

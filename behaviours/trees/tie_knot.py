@@ -1,16 +1,19 @@
 """The knot-tying tree: replay a demonstration's pick-and-place actions on the cable as it lies now (HANDLOOM's knot tying).
 
-    Look (Capture, Find Adapters, Detect Endpoints, Find Target Cable, Trace Target Cable)
-      -> Matches Demonstration Before Action 1?
-      -> for each action k: Map Action k -> Pick And Place k -> look again -> Matches Demonstration After Action k?
+    Replay Each Demonstration Action (once per action of the file):
+        Look (Capture, Find Adapters, Detect Endpoints, Find Target Cable, Trace Target Cable)
+        -> Matches Demonstration Before Action? -> Map Action -> Pick And Place
+    -> Look After The Last Action -> Matches Demonstration After The Last Action?
 
 The cable to tie is the one whose trace from a free end reaches an adapter (distractor cables lie
 loose beside it), traced from that free end as the demonstration was. Each action is found on the
-new trace by where it lay relative to the crossings (`manipulation.demonstration_mapping`). After
-each move the cable must show the crossings the demonstration saw at that point; where it does not,
-the replay stops at once (`postcondition/demonstration_diverged`, naming the action and what
-differs): the next action's place among the crossings would be meaningless. The demonstration file
-is read when the tree is built, so a bad file stops the session before any motion.
+new trace by where it lay relative to the crossings (`manipulation.demonstration_mapping`). Before
+each action the cable must show the crossings the demonstration saw at that point; where it does
+not, the replay stops at once (`postcondition/demonstration_diverged`, naming the action and what
+differs): the action's place among the crossings would be meaningless. The tree's shape does not
+depend on the demonstration (the file is a parameter of `Replay Each Demonstration Action`), so the
+tree ships as a file too (`xml/tie-knot.xml`); the file is read when the tree is built, so a bad one
+stops the session before any motion.
 """
 
 from __future__ import annotations
@@ -20,6 +23,7 @@ import threading
 import py_trees
 from py_trees.common import Access, Status
 from py_trees.composites import Sequence
+from py_trees.decorators import Repeat
 
 from behaviours import keys
 from behaviours.failures import FailureKind, report_failure
@@ -30,63 +34,91 @@ from behaviours.session_limits import SessionTimeLimit
 from behaviours.trees.inspect import FindAdapters, InspectionJob, inspect_charged
 from behaviours.trees.subtrees import capture
 from config import AppConfig
-from manipulation.demonstration import Demonstration, DemonstrationAction, DemonstrationError, load_demonstration
+from manipulation.demonstration import DemonstrationError, load_demonstration
 
 TARGET_END = "/target_end"  # (x, y) of the free end of the cable that reaches an adapter: where its trace starts
 TARGET_ADAPTER = "/target_adapter"  # (x, y) of the adapter that cable reaches: where its trace ends
+DEMONSTRATION = "/demonstration"  # manipulation.demonstration.Demonstration being replayed
+STEP = "/demonstration_step"  # index of the action about to run (len(actions) once the last has run)
 MAPPED_ACTION = "/mapped_action"  # manipulation.demonstration_mapping.MappedAction of the action about to run
 DIVERGED = "demonstration_diverged"  # the failure code of a cable no longer in the demonstration's state
 
 
 def create_tie_knot_tree(config: AppConfig) -> py_trees.behaviour.Behaviour:
     """The demonstration named by `session.demonstration`, replayed within the session's time limit."""
-    demonstration = load_configured_demonstration(config)
-    count = len(demonstration.actions)
-    steps = [
-        *look("Look", "First"),
-        MatchesDemonstration(
-            f"Matches Demonstration Before Action 1 of {count}?", demonstration.actions[0].crossings_before, "before action 1"
-        ),
-    ]
-    for index, action in enumerate(demonstration.actions):
-        label = f"{index + 1} of {count}"
-        steps.append(
-            Sequence(
-                f"Action {label}",
-                memory=True,
-                children=[
-                    MapAction(f"Map Action {label}", action, demonstration.replay_by),
-                    PickAndPlace(f"Pick And Place {label}"),
-                    *look(f"Look After Action {label}", f"After Action {label}"),
-                    MatchesDemonstration(
-                        f"Matches Demonstration After Action {label}?", demonstration.crossings_after(index), f"after action {index + 1}"
-                    ),
-                ],
-            )
-        )
-    replay = Sequence(f"Tie {demonstration.knot} From Demonstration", memory=True, children=steps)
+    each_action = Sequence(
+        "Demonstration Action",
+        memory=True,
+        children=[
+            look("Look", ""),
+            MatchesDemonstration("Matches Demonstration Before Action?"),
+            MapAction("Map Action"),
+            PickAndPlace("Pick And Place"),
+        ],
+    )
+    replay = Sequence(
+        "Tie Knot From Demonstration",
+        memory=True,
+        children=[
+            ReplayDemonstration("Replay Each Demonstration Action", each_action, config.session.demonstration),
+            look("Look After The Last Action", " After The Last Action"),
+            MatchesDemonstration("Matches Demonstration After The Last Action?"),
+        ],
+    )
     return SessionTimeLimit("Knot Tying Session", replay, limit_s=60.0 * config.session.max_minutes)
 
 
-def load_configured_demonstration(config: AppConfig) -> Demonstration:
-    """The file `session.demonstration` names (relative to the working directory); a missing or bad one raises `DemonstrationError`."""
-    path = config.session.demonstration
-    if not path:
-        raise DemonstrationError(
-            "session.demonstration", "<file>", "a demonstration file for the tie-knot tree (config session.demonstration)", path
-        )
-    return load_demonstration(path)
-
-
-def look(capture_name: str, suffix: str) -> list[py_trees.behaviour.Behaviour]:
+def look(name: str, suffix: str) -> py_trees.behaviour.Behaviour:
     """A picture, and the target cable in it traced from its free end."""
-    return [
-        capture(capture_name),
-        FindAdapters(f"Find Adapters {suffix}"),
-        DetectEndpoints(f"Detect Endpoints {suffix}"),
-        FindTargetCable(f"Find Target Cable {suffix}"),
-        TraceTargetCable(f"Trace Target Cable {suffix}"),
-    ]
+    return Sequence(
+        name,
+        memory=True,
+        children=[
+            capture(f"Capture{suffix}"),
+            FindAdapters(f"Find Adapters{suffix}"),
+            DetectEndpoints(f"Detect Endpoints{suffix}"),
+            FindTargetCable(f"Find Target Cable{suffix}"),
+            TraceTargetCable(f"Trace Target Cable{suffix}"),
+        ],
+    )
+
+
+class ReplayDemonstration(Repeat):
+    """Its child once per action of the demonstration file, in order; the demonstration and the action's index go on the blackboard.
+
+    The file is read here, when the tree is built, so a missing or bad one stops the session before
+    any motion. A failed action fails the replay: the next action's place would be meaningless.
+    """
+
+    def __init__(self, name: str, child: py_trees.behaviour.Behaviour, demonstration: str):
+        if not demonstration:
+            raise DemonstrationError(
+                "session.demonstration",
+                "<file>",
+                "a demonstration file for the tie-knot tree (config session.demonstration)",
+                demonstration,
+            )
+        self.demonstration = load_demonstration(demonstration)
+        super().__init__(name, child, num_success=len(self.demonstration.actions))
+        self.demonstration_file = demonstration
+        self.blackboard = self.attach_blackboard_client(name=name)
+        for key in (DEMONSTRATION, STEP):
+            self.blackboard.register_key(key, access=Access.WRITE)
+
+    def initialise(self) -> None:
+        super().initialise()
+        self.blackboard.set(DEMONSTRATION, self.demonstration)
+        self._publish_step()
+
+    def update(self) -> Status:
+        status = super().update()
+        self._publish_step()
+        return status
+
+    def _publish_step(self) -> None:
+        self.blackboard.set(STEP, self.success)
+        count = self.num_success
+        self.feedback_message = f"action {self.success + 1} of {count}" if self.success < count else f"all {count} actions replayed"
 
 
 class FindTargetCable(InspectionJob):
@@ -146,13 +178,13 @@ class TraceTargetCable(JobBehaviour):
 
 
 class MatchesDemonstration(py_trees.behaviour.Behaviour):
-    """The target cable shows the crossings the demonstration saw at this point; else the replay stops, saying what differs."""
+    """The target cable shows the crossings the demonstration saw at this step; else the replay stops, saying what differs."""
 
-    def __init__(self, name: str, crossings: int, when: str):
+    def __init__(self, name: str):
         super().__init__(name)
-        self.crossings, self.when = crossings, when
         self.blackboard = self.attach_blackboard_client(name=name)
-        self.blackboard.register_key(keys.STATE, access=Access.READ)
+        for key in (keys.STATE, DEMONSTRATION, STEP):
+            self.blackboard.register_key(key, access=Access.READ)
         self.blackboard.register_key(keys.FAILURE, access=Access.WRITE)
         self.services = None
 
@@ -160,39 +192,53 @@ class MatchesDemonstration(py_trees.behaviour.Behaviour):
         self.services = kwargs["services"]
 
     def update(self) -> Status:
+        demonstration, step = self.blackboard.get(DEMONSTRATION), self.blackboard.get(STEP)
+        expected = demonstration.crossings_before(step)
+        count = len(demonstration.actions)
+        when = f"before action {step + 1} of {count}" if step < count else f"after the last action ({count})"
         seen = crossing_count(self.blackboard.get(keys.STATE))
-        if seen == self.crossings:
-            self.feedback_message = f"{seen} crossing(s), as demonstrated"
+        if seen == expected:
+            self.feedback_message = f"{when}: {seen} crossing(s), as demonstrated"
             return Status.SUCCESS
-        message = f"{self.when}: the cable shows {seen} crossing(s), the demonstration {self.crossings}"
+        message = f"{when}: the cable shows {seen} crossing(s), the demonstration {expected}"
         report_failure(self, self.blackboard, self.services.record, FailureKind.POSTCONDITION, DIVERGED, message)
         return Status.FAILURE
 
 
 class MapAction(JobBehaviour):
-    """Where one demonstration action picks and places on the trace of now."""
+    """Where the demonstration's next action picks and places on the trace of now."""
 
-    reads = (keys.STATE,)
+    reads = (keys.STATE, DEMONSTRATION, STEP)
     writes = (MAPPED_ACTION,)
     unexpected_error_kind = FailureKind.PRECONDITION
 
-    def __init__(self, name: str, action: DemonstrationAction, replay_by: str):
-        super().__init__(name)
-        self.action, self.replay_by = action, replay_by
-
     def inputs(self):
-        return self.blackboard.get(keys.STATE)
+        demonstration = self.blackboard.get(DEMONSTRATION)
+        return self.blackboard.get(keys.STATE), demonstration, self.blackboard.get(STEP)
 
-    def work(self, state, cancel: threading.Event):
-        return self.services.manipulation.map_action(state, self.action, by=self.replay_by)
+    def work(self, inputs, cancel: threading.Event):
+        state, demonstration, step = inputs
+        return (
+            step,
+            len(demonstration.actions),
+            self.services.manipulation.map_action(state, demonstration.actions[step], by=demonstration.replay_by),
+        )
 
-    def finish(self, mapped) -> Status:
+    def finish(self, mapped_step) -> Status:
+        step, count, mapped = mapped_step
         self.blackboard.set(MAPPED_ACTION, mapped)
         self.services.record.event(
-            "mapped_action", behaviour=self.name, pick_px=list(mapped.pick_px), place_px=list(mapped.place_px), arm=mapped.arm
+            "mapped_action",
+            behaviour=self.name,
+            action=step + 1,
+            pick_px=list(mapped.pick_px),
+            place_px=list(mapped.place_px),
+            arm=mapped.arm,
         )
         pick, place = (f"({x:.0f}, {y:.0f})" for x, y in (mapped.pick_px, mapped.place_px))
-        self.feedback_message = f"{mapped.arm} arm: pick {pick} {mapped.pick_arc_m:.2f} m along, place {place}"
+        self.feedback_message = (
+            f"action {step + 1} of {count}, {mapped.arm} arm: pick {pick} {mapped.pick_arc_m:.2f} m along, place {place}"
+        )
         return Status.SUCCESS
 
 

@@ -1,5 +1,6 @@
 """The tie-knot tree with scripted perception and manipulation: it replays each action and stops when the cable diverges."""
 
+import time
 from types import SimpleNamespace
 
 import numpy as np
@@ -96,6 +97,33 @@ def test_the_target_is_traced_from_its_free_end_to_its_adapter_among_distractors
     assert scripted.inspected[0] == (ENDS, [ADAPTER])  # every end in view, for perception to trace to an adapter
 
 
+def test_a_last_action_that_leaves_other_crossings_than_demonstrated_fails_the_replay(make_services, tmp_path):
+    services = make_services(perception([0, 1, 2, 2]))
+    status, board = run(services, tmp_path)
+    assert status == Status.FAILURE and services.manipulation.calls == ["pick_and_place"] * 3
+    failure = board.get(keys.FAILURE)
+    assert failure.behaviour == "Matches Demonstration After The Last Action?"
+    assert failure.message == "after the last action (3): the cable shows 2 crossing(s), the demonstration 3"
+
+
+def test_the_snapshot_says_which_action_runs(make_services, tmp_path):
+    services = make_services(perception([0, 1, 2, 3]))
+    path = tmp_path / "demo.yaml"
+    save_demonstration(demonstration(), path)
+    config = load_config(overrides={"session": {"tree": "tie-knot", "demonstration": str(path)}})
+    tree = py_trees.trees.BehaviourTree(create_tree(config.session.tree, config))
+    tree.setup(services=services)
+    replay = next(node for node in tree.root.iterate() if node.name == "Replay Each Demonstration Action")
+    seen = set()
+    for _ in range(5000):
+        tree.tick()
+        seen.add(replay.feedback_message)
+        if tree.root.status == Status.SUCCESS:
+            break
+        time.sleep(0.001)
+    assert {"action 1 of 3", "action 2 of 3", "action 3 of 3", "all 3 actions replayed"} <= seen
+
+
 def test_a_cable_that_diverges_from_the_demonstration_stops_the_replay_naming_the_action(make_services, tmp_path):
     services = make_services(perception([0, 1, 1]))  # action 2 left one crossing, where the demonstration had two
     status, board = run(services, tmp_path)
@@ -103,15 +131,15 @@ def test_a_cable_that_diverges_from_the_demonstration_stops_the_replay_naming_th
     assert services.manipulation.calls == ["pick_and_place"] * 2  # action 3 never ran
     failure = board.get(keys.FAILURE)
     assert (failure.kind, failure.code) == (FailureKind.POSTCONDITION, "demonstration_diverged")
-    assert failure.behaviour == "Matches Demonstration After Action 2 of 3?"
-    assert failure.message == "after action 2: the cable shows 1 crossing(s), the demonstration 2"
+    assert failure.behaviour == "Matches Demonstration Before Action?"
+    assert failure.message == "before action 3 of 3: the cable shows 1 crossing(s), the demonstration 2"
 
 
 def test_a_first_look_unlike_the_demonstrations_start_moves_nothing(make_services, tmp_path):
     services = make_services(perception([2]))
     status, board = run(services, tmp_path)
     assert status == Status.FAILURE and services.manipulation.calls == []
-    assert board.get(keys.FAILURE).message == "before action 1: the cable shows 2 crossing(s), the demonstration 0"
+    assert board.get(keys.FAILURE).message == "before action 1 of 3: the cable shows 2 crossing(s), the demonstration 0"
 
 
 @pytest.mark.parametrize("reaching", [(), (TARGET_END, DISTRACTOR_ENDS[0])])

@@ -12,9 +12,10 @@ from behaviours.ticking import tick_until_done
 from behaviours.trees import TREE_FACTORIES, create_tree, is_tree_file
 from behaviours.trees.from_xml import TreeFileError, load_tree_file, tree_nodes_model
 from config import load_config
+from manipulation.demonstration import Demonstration, DemonstrationAction, DemonstrationError, TracePosition, save_demonstration
 
 XML = Path(__file__).resolve().parents[2] / "behaviours" / "trees" / "xml"
-SHIPPED = ("handloom", "inspect", "untangle")
+SHIPPED = ("handloom", "inspect", "tie-knot", "untangle")
 NOT_PARAMETERS = {"name", "qualified_name", "feedback_message"}
 
 
@@ -38,6 +39,14 @@ def first_difference(a: tuple, b: tuple, path: str = "") -> str | None:
     return next((d for x, y in zip(a[3], b[3], strict=True) if (d := first_difference(x, y, here))), None)
 
 
+def demonstration_file(tmp_path: Path) -> str:
+    """A two-action demonstration for the tie-knot tree (the other trees ignore it)."""
+    path = tmp_path / "demo.yaml"
+    actions = tuple(DemonstrationAction(TracePosition(0.1 * (k + 1), k, 0.5), 0.05, 0.1, 0.05, "left", k) for k in range(2))
+    save_demonstration(Demonstration(knot="3_1", replay_by="fraction", final_crossings=2, actions=actions), path)
+    return str(path)
+
+
 def write(tmp_path: Path, body: str, root: str = '<root BTCPP_format="4" main_tree_to_execute="Main">') -> Path:
     path = tmp_path / "tree.xml"
     path.write_text(f"{root}\n{body}\n</root>\n")
@@ -52,8 +61,8 @@ def main_tree(node: str) -> str:
 @pytest.mark.parametrize(
     "session", [{}, {"max_cycles": 7, "max_minutes": 2.5, "stalled_moves_before_perturbing": 4}], ids=["defaults", "other-session"]
 )
-def test_each_shipped_file_builds_the_same_tree_as_its_factory(name, session):
-    config = load_config(overrides={"session": session} if session else None)
+def test_each_shipped_file_builds_the_same_tree_as_its_factory(name, session, tmp_path):
+    config = load_config(overrides={"session": {**session, "demonstration": demonstration_file(tmp_path)}})
     from_file = structure(load_tree_file(XML / f"{name}.xml", config))
     from_python = structure(TREE_FACTORIES[name](config))
     assert first_difference(from_file, from_python) is None
@@ -203,7 +212,13 @@ def test_a_missing_file_is_named(tmp_path):
         load_tree_file(tmp_path / "missing.xml", load_config())
 
 
-def test_every_registered_tree_ships_as_a_file_but_the_demonstration_replay():
-    """tie-knot has one subtree per action of its demonstration file, so it has no one file of its own."""
-    assert set(TREE_FACTORIES) - set(SHIPPED) == {"tie-knot"}
+def test_every_registered_tree_ships_as_a_file():
+    assert set(TREE_FACTORIES) == set(SHIPPED)
     assert {path.stem for path in XML.glob("*.xml")} == set(SHIPPED)
+
+
+@pytest.mark.parametrize("demonstration, named", [("", "session.demonstration"), ("absent.yaml", "absent.yaml: field '<file>'")])
+def test_the_tie_knot_file_reads_its_demonstration_when_built_and_names_a_missing_one(demonstration, named):
+    config = load_config(overrides={"session": {"demonstration": demonstration}})
+    with pytest.raises(DemonstrationError, match=named):
+        load_tree_file(XML / "tie-knot.xml", config)

@@ -61,7 +61,7 @@ def test_a_saved_demonstration_loads_back_equal(tmp_path):
     save_demonstration(_demo(), path)
     assert yaml.safe_load(path.read_text())["format"] == "handloom-demonstration/1"
     assert load_demonstration(path) == _demo()
-    assert _demo().crossings_after(0) == 1 and _demo().crossings_after(1) == 1
+    assert [_demo().crossings_before(step) for step in range(3)] == [0, 1, 1]  # each action's, then the final count
 
 
 def _edit(raw: dict, path: tuple, value) -> dict:

@@ -203,5 +203,13 @@
     <Condition ID="EveryTraceAtAnAdapter" />
     <Condition ID="EachAdapterReachedOnce" />
     <Action ID="ReportIncomplete" />
+    <Decorator ID="ReplayDemonstration">
+      <input_port name="demonstration" type="std::string" />
+    </Decorator>
+    <Action ID="FindTargetCable" />
+    <Action ID="TraceTargetCable" />
+    <Condition ID="MatchesDemonstration" />
+    <Action ID="MapAction" />
+    <Action ID="PickAndPlace" />
   </TreeNodesModel>
 </root>

@@ -1,0 +1,106 @@
+<?xml version="1.0" encoding="UTF-8"?>
+<!-- HANDLOOM's knot tying, one demonstration's actions replayed: the same tree as behaviours/trees/tie_knot.py. -->
+<root BTCPP_format="4" main_tree_to_execute="TieKnot">
+  <BehaviorTree ID="TieKnot">
+    <SessionTimeLimit name="Knot Tying Session" limit_minutes="{session.max_minutes}">
+      <Sequence name="Tie Knot From Demonstration">
+        <ReplayDemonstration name="Replay Each Demonstration Action" demonstration="{session.demonstration}">
+          <Sequence name="Demonstration Action">
+            <Sequence name="Look">
+              <RetryUntilSuccessful name="Retry Capture" num_attempts="3">
+                <Capture name="Capture"/>
+              </RetryUntilSuccessful>
+              <FindAdapters name="Find Adapters"/>
+              <DetectEndpoints name="Detect Endpoints"/>
+              <FindTargetCable name="Find Target Cable"/>
+              <TraceTargetCable name="Trace Target Cable"/>
+            </Sequence>
+            <MatchesDemonstration name="Matches Demonstration Before Action?"/>
+            <MapAction name="Map Action"/>
+            <PickAndPlace name="Pick And Place"/>
+          </Sequence>
+        </ReplayDemonstration>
+        <Sequence name="Look After The Last Action">
+          <RetryUntilSuccessful name="Retry Capture After The Last Action" num_attempts="3">
+            <Capture name="Capture After The Last Action"/>
+          </RetryUntilSuccessful>
+          <FindAdapters name="Find Adapters After The Last Action"/>
+          <DetectEndpoints name="Detect Endpoints After The Last Action"/>
+          <FindTargetCable name="Find Target Cable After The Last Action"/>
+          <TraceTargetCable name="Trace Target Cable After The Last Action"/>
+        </Sequence>
+        <MatchesDemonstration name="Matches Demonstration After The Last Action?"/>
+      </Sequence>
+    </SessionTimeLimit>
+  </BehaviorTree>
+
+  <TreeNodesModel>
+    <Decorator ID="SessionTimeLimit">
+      <input_port name="limit_minutes" type="double" />
+    </Decorator>
+    <Decorator ID="CycleLimit">
+      <input_port name="max_cycles" type="int" />
+    </Decorator>
+    <Action ID="StartCycle" />
+    <Action ID="RecoverArms" />
+    <Action ID="Capture" />
+    <Action ID="DetectEndpoints" />
+    <Action ID="FindHiddenEnds" />
+    <Action ID="EstimateState">
+      <input_port name="knot_rule" type="std::string">one of invariants, heuristic</input_port>
+      <input_port name="retry_from_other_end" type="bool" />
+    </Action>
+    <Action ID="MarkUntangled" />
+    <Action ID="PerturbAnywhere" />
+    <Action ID="BringExitingCableIn" />
+    <Action ID="PullEndOffStrand" />
+    <Action ID="PerturbTangle" />
+    <Action ID="PerturbCrowdedStrands" />
+    <Action ID="PerturbUntracedCable" />
+    <Action ID="Expose" />
+    <Action ID="Dilate">
+      <input_port name="partial" type="bool" />
+      <input_port name="near_knot" type="bool" />
+      <input_port name="escalate" type="bool" />
+    </Action>
+    <Action ID="SeparateEndpoints" />
+    <Condition ID="TraceEndedBy">
+      <input_port name="end" type="std::string">one of ENDPOINT, EDGE, RETRACE, FINISHED</input_port>
+    </Condition>
+    <Condition ID="FarEndByLength" />
+    <Condition ID="KnotFound">
+      <input_port name="rule" type="std::string">one of invariants, heuristic</input_port>
+    </Condition>
+    <Condition ID="TraceSkippedCable" />
+    <Condition ID="UntracedCableInView" />
+    <Condition ID="NoKnotOnCompleteTrace">
+      <input_port name="rule" type="std::string">one of invariants, heuristic</input_port>
+      <input_port name="whole_trace" type="bool" />
+      <input_port name="far_end_by_length" type="bool" />
+    </Condition>
+    <Condition ID="RetracedWithoutKnot">
+      <input_port name="rule" type="std::string">one of invariants, heuristic</input_port>
+    </Condition>
+    <Condition ID="SameLookAsLast">
+      <input_port name="move" type="std::string">one of partial_dilation, cage_pinch_dilation</input_port>
+    </Condition>
+    <Condition ID="MovesStalled">
+      <input_port name="limit" type="int" />
+    </Condition>
+    <Condition ID="IsUntangled" />
+    <Action ID="FindAdapters" />
+    <Action ID="InspectCables" />
+    <Action ID="ReportInspection" />
+    <Condition ID="EveryTraceAtAnAdapter" />
+    <Condition ID="EachAdapterReachedOnce" />
+    <Action ID="ReportIncomplete" />
+    <Decorator ID="ReplayDemonstration">
+      <input_port name="demonstration" type="std::string" />
+    </Decorator>
+    <Action ID="FindTargetCable" />
+    <Action ID="TraceTargetCable" />
+    <Condition ID="MatchesDemonstration" />
+    <Action ID="MapAction" />
+    <Action ID="PickAndPlace" />
+  </TreeNodesModel>
+</root>
