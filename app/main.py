@@ -65,27 +65,23 @@ def main(argv: list[str] | None = None) -> int:
     from app.stopping import StopRequests
     from behaviours.services import RecordWriteError
     from behaviours.trees import TREE_FACTORIES, create_tree, is_tree_file
-    from behaviours.trees.from_xml import TreeFileError, load_tree_file
+    from behaviours.trees.from_xml import TreeFileError
     from manipulation.demonstration import DemonstrationError
 
-    if is_tree_file(config.session.tree):
-        try:
-            load_tree_file(config.session.tree, config)  # a bad file stops here, before any record or motion
-        except TreeFileError as error:
-            print(f"tree file error: {error}", file=sys.stderr)
-            return 2
-    elif config.session.tree not in TREE_FACTORIES:
+    if not is_tree_file(config.session.tree) and config.session.tree not in TREE_FACTORIES:
         print(
             f"unknown tree {config.session.tree!r}: choose one of {', '.join(sorted(TREE_FACTORIES))}, or a tree file (.xml)",
             file=sys.stderr,
         )
         return 2
-    else:
-        try:
-            create_tree(config.session.tree, config)  # a bad demonstration file stops here, before any record or motion
-        except DemonstrationError as error:
-            print(f"demonstration file error: {error}", file=sys.stderr)
-            return 2
+    try:
+        create_tree(config.session.tree, config)  # a bad tree or demonstration file stops here, before any record or motion
+    except TreeFileError as error:
+        print(f"tree file error: {error}", file=sys.stderr)
+        return 2
+    except DemonstrationError as error:
+        print(f"demonstration file error: {error}", file=sys.stderr)
+        return 2
 
     stops = StopRequests()
     stops.install()

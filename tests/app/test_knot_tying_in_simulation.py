@@ -1,6 +1,7 @@
 """`--tree tie-knot` through the app: a bad demonstration file stops it before any record or motion; the wiring maps and plans each action."""
 
 import threading
+from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
@@ -43,9 +44,10 @@ def test_a_bad_demonstration_file_exits_2_naming_it_and_leaves_no_record(tmp_pat
     assert not out.exists()
 
 
-def test_tie_knot_without_a_demonstration_exits_2_naming_the_config_key(tmp_path, capsys):
+@pytest.mark.parametrize("tree", ["tie-knot", str(Path(__file__).resolve().parents[2] / "behaviours/trees/xml/tie-knot.xml")])
+def test_tie_knot_without_a_demonstration_exits_2_naming_the_config_key(tmp_path, capsys, tree):
     out = tmp_path / "runs"
-    assert main(["--config", str(_config(tmp_path, "")), "--out", str(out)]) == 2
+    assert main(["--config", str(_config(tmp_path, "")), "--tree", tree, "--out", str(out)]) == 2
     assert "session.demonstration" in capsys.readouterr().err
     assert not out.exists()
 
