@@ -132,7 +132,7 @@ def _timed_parts(tracing, image, start, endpoints) -> tuple[dict[str, float], in
 
 
 def _forward_ms(image, start) -> dict[str, float]:
-    """Median batch-1 CPU time of the eager module and of the compiled form that `trace` uses, both on one thread."""
+    """Median batch-1 CPU time of the eager module and of the ONNX Runtime session that `trace` uses, both on one thread."""
     import torch
 
     from perception.learning.inference import load_tracer, one_torch_thread
@@ -152,7 +152,7 @@ def _forward_ms(image, start) -> dict[str, float]:
 
     with one_torch_thread(), torch.inference_mode():
         eager = median_ms(lambda: model.network(batch))
-    return {"eager module": eager, "compiled (as trace runs it)": median_ms(lambda: model.predict(crop))}
+    return {"eager module": eager, "ONNX Runtime, one thread (as trace runs it)": median_ms(lambda: model.predict(crop))}
 
 
 def _scope_us() -> float:

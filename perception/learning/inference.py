@@ -5,19 +5,19 @@ checkpoint cannot run code. Models are loaded once per file and process (under a
 that ask at once share one load); nothing is ever downloaded.
 
 Speed lives here, not with the caller, so `perception.tracing.trace` is fast however it is called:
-- A tracer step and an over/under look (a few crops) run on one torch thread (`one_torch_thread`):
-  such small work is fastest on one, and on a busy machine more threads spin-wait for a core and
-  made a trace tens of times slower (benchmarks/results/trace_speed.md). torch's setting is per calling thread
-  (a new thread starts from the main thread's), so it is set around each call and restored, not
-  set for the process: other torch users keep theirs.
-- The tracer runs as frozen TorchScript (batch-norm folded into the convolutions) in channels-last
-  layout, about half the eager module's time per step. ONNX Runtime measured faster still, but
-  is not a dependency (see the speed notes). `TracerModel.network` stays the eager module.
+- The tracer runs in ONNX Runtime, on one thread of its own session: the network is exported from
+  the checkpoint's eager module when the model loads (in memory, ~0.3 s), and a batch-1 step takes
+  about 1.1 ms of CPU against 2.8 ms for frozen TorchScript (benchmarks/results/trace_speed.md).
+  Such small work is fastest on one thread; on a busy machine more threads spin-wait for a core,
+  and the caller's torch setting is never touched. `TracerModel.network` stays the eager module.
+- An over/under look (a few crops) runs in torch on one intra-op thread (`one_torch_thread`): torch's
+  setting is per calling thread (a new thread starts from the main thread's), so it is set around
+  each call and restored, not set for the process: other torch users keep theirs.
 """
 
 from __future__ import annotations
 
-import copy
+import io
 import json
 import threading
 import warnings
@@ -26,6 +26,7 @@ from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
+import onnxruntime
 import torch
 
 from perception.learning.models import ModelConfig, OverUnderNet, TracerUNet
@@ -63,34 +64,40 @@ class TracerModel:
         self.crop_px = int(spec["crop_px"])
         self.history_points = int(spec["history_points"])  # trace points the crop should be cut from
         self.step_px = float(spec["step_px"])
-        self._compiled = _compiled_tracer(self.network, self.crop_px)
+        self._session = _inference_session(self.network, self.crop_px)
 
     def predict(self, crop: TracerCrop) -> np.ndarray:
-        """(crop_px, crop_px) float32 probabilities; pixel (r, c) is crop point (x=c, y=r). One tracer step: one thread."""
-        with one_torch_thread():
-            return self.predict_batch(crop.array[None])[0]
+        """(crop_px, crop_px) float32 probabilities; pixel (r, c) is crop point (x=c, y=r)."""
+        return self.predict_batch(crop.array[None])[0]
 
     def predict_batch(self, arrays: np.ndarray) -> np.ndarray:
-        """(B, crop_px, crop_px) probabilities, on the caller's torch threads (a large batch gains from more than one)."""
+        """(B, crop_px, crop_px) probabilities, on the session's one thread."""
         arrays = np.asarray(arrays, np.float32)
         if arrays.ndim != 4 or arrays.shape[1:] != (TRACER_CHANNELS, self.crop_px, self.crop_px):
             raise ValueError(f"tracer input must be (B, {TRACER_CHANNELS}, {self.crop_px}, {self.crop_px}), got {arrays.shape}")
-        batch = torch.from_numpy(arrays).contiguous(memory_format=torch.channels_last)
-        with torch.inference_mode():
-            return torch.sigmoid(self._compiled(batch))[:, 0].numpy()
+        (logits,) = self._session.run(None, {_INPUT: np.ascontiguousarray(arrays)})
+        return (0.5 * (1.0 + np.tanh(0.5 * logits[:, 0]))).astype(np.float32)  # the sigmoid, without overflow
 
 
-def _compiled_tracer(network: TracerUNet, crop_px: int) -> torch.jit.ScriptModule:
-    """The network traced and frozen in channels-last layout (same outputs as the eager module to ~1e-5).
+_INPUT = "crop"
 
-    torch marks TorchScript deprecated in favour of torch.compile, which needs a C++ compiler and
-    seconds of compilation at run time; TorchScript is what the pinned torch runs fastest here.
-    """
-    example = torch.zeros(1, TRACER_CHANNELS, crop_px, crop_px).contiguous(memory_format=torch.channels_last)
-    layout = copy.deepcopy(network).to(memory_format=torch.channels_last)
-    with warnings.catch_warnings(), one_torch_thread(), torch.inference_mode():
-        warnings.filterwarnings("ignore", category=DeprecationWarning, module=r"torch\.jit")
-        return torch.jit.freeze(torch.jit.trace(layout, example, check_trace=False).eval())
+
+def _inference_session(network: TracerUNet, crop_px: int) -> onnxruntime.InferenceSession:
+    """The network exported to ONNX (any batch size) and run by ONNX Runtime on one thread (heatmaps as the eager module's to ~1e-5)."""
+    exported = io.BytesIO()
+    example = torch.zeros(1, TRACER_CHANNELS, crop_px, crop_px)
+    with warnings.catch_warnings(), torch.no_grad():
+        warnings.filterwarnings("ignore", category=DeprecationWarning)
+        warnings.filterwarnings("ignore", category=FutureWarning)
+        torch.onnx.export(
+            network, (example,), exported, dynamo=False, input_names=[_INPUT], output_names=["logits"], dynamic_axes={_INPUT: {0: "batch"}}
+        )
+    options = onnxruntime.SessionOptions()
+    options.intra_op_num_threads = 1
+    options.inter_op_num_threads = 1
+    options.execution_mode = onnxruntime.ExecutionMode.ORT_SEQUENTIAL
+    options.graph_optimization_level = onnxruntime.GraphOptimizationLevel.ORT_ENABLE_ALL
+    return onnxruntime.InferenceSession(exported.getvalue(), options, providers=["CPUExecutionProvider"])
 
 
 class OverUnderModel:

@@ -1,5 +1,6 @@
-"""What makes `trace()` fast lives in perception: one torch thread around inference (restored after), one model load per
-process even when threads ask at once, and a compiled network that answers as the eager one does."""
+"""What makes `trace()` fast lives in perception: the tracer on one ONNX Runtime thread of its own, one torch thread
+around the classifier's inference (restored after), one model load per process even when threads ask at once, and a
+compiled network that answers as the eager one does."""
 
 from __future__ import annotations
 
@@ -47,21 +48,14 @@ def test_the_scope_is_cheap_next_to_a_tracer_step(two_threads):
     assert (time.thread_time() - started) / repeats < 50e-6
 
 
-def test_inference_runs_on_one_thread_and_a_trace_leaves_the_process_setting_alone(two_threads, monkeypatch):
+def test_the_tracer_runs_on_one_thread_of_its_own_and_a_trace_leaves_the_callers_torch_setting_alone(two_threads):
     model = load_tracer()
-    seen = []
-    compiled = model._compiled
-
-    def spy(batch):
-        seen.append(torch.get_num_threads())
-        return compiled(batch)
-
-    monkeypatch.setattr(model, "_compiled", spy)
+    options = model._session.get_session_options()
+    assert (options.intra_op_num_threads, options.inter_op_num_threads) == (1, 1)
     image = np.full((200, 300), 20, np.uint8)
     image[98:103, 20:280] = 200
     result = trace(image, (22.0, 100.0), method="learned", model=model)
     assert result.length_px > 200
-    assert seen and set(seen) == {1}
     assert torch.get_num_threads() == 2
 
 
