@@ -6,8 +6,9 @@ Scenes A1-A3 from the scene library (held-out seeds, as `benchmarks/tracing.py`,
 and trace scoring this reuses), settled and photographed by the simulated camera. Each cable is
 traced from its true free end with every adapter given (`perception.inspection.inspect_cables`);
 a scene succeeds when every cable reaches its own adapter. The same image is inspected again the
-way the `inspect` tree does it (free ends as the endpoint detector finds them) and judged by the
-tree's rule, to count how often the tree would end a session with success, and how often wrongly.
+way the `inspect` tree does it (free ends as the endpoint detector finds them; with an adapter left
+unreached, the ends against other strands too, keeping a trace that reaches an adapter nothing
+reached) and judged by the tree's rule, to count how often the tree would end a session with success, and how often wrongly.
 Each scene is appended to a JSONL file as it finishes, so a rerun skips the scenes done;
 benchmarks/results/inspection.md is written from that file.
 """
@@ -32,8 +33,16 @@ from benchmarks.tracing import FIRST_SEED, MULTI_TIERS, Case, scene_cases  # noq
 from benchmarks.untangling import this_machine  # noqa: E402
 from config import AppConfig, load_config  # noqa: E402
 from hardware.sim.scenes import SceneRejected  # noqa: E402
-from perception.endpoints import detect_endpoints  # noqa: E402
-from perception.inspection import InspectionEnd, every_cable_at_an_adapter, free_ends, inspect_cables  # noqa: E402
+from perception.endpoints import detect_endpoints, detect_touching_ends  # noqa: E402
+from perception.inspection import (  # noqa: E402
+    InspectionEnd,
+    every_cable_at_an_adapter,
+    free_ends,
+    inspect_cables,
+    reaching_unreached,
+    starts_behind_touching_ends,
+    unreached_adapters,
+)
 from perception.tracing import METHODS  # noqa: E402
 from perception.tracing.evaluation import FAILURES, score_trace  # noqa: E402
 from perception.tracing.stopping import ENDPOINT_RADIUS_PX  # noqa: E402
@@ -53,6 +62,12 @@ def inspect_scene(cases: list[Case], method: str) -> dict:
     results = inspect_cables(image, [c.start_xy for c in cases], adapters, method=method)
     cables = [_cable_row(case, result) for case, result in zip(cases, results)]
     detected = inspect_cables(image, free_ends([e.xy for e in detect_endpoints(image)], adapters), adapters, method=method)
+    from_free_ends = len(detected)
+    if unreached_adapters(detected, len(adapters)):  # the tree's Every Adapter Reached?
+        starts = starts_behind_touching_ends(detect_touching_ends(image), [r.start_px for r in detected])
+        detected += reaching_unreached(
+            detected, inspect_cables(image, free_ends(starts, adapters), adapters, method=method) if starts else ()
+        )
     verdict = every_cable_at_an_adapter(detected, len(adapters))
     return {
         "tier": cases[0].tier,
@@ -60,7 +75,8 @@ def inspect_scene(cases: list[Case], method: str) -> dict:
         "method": method,
         "cables": cables,
         "success": all(c["own_adapter"] for c in cables),
-        "detected_free_ends": len(detected),
+        "detected_free_ends": from_free_ends,
+        "from_touching_ends": len(detected) - from_free_ends,
         "tree_success": verdict,
         "tree_correct": verdict and all(_cable_at(r.start_px, cases) == r.adapter_index for r in detected),
         "elapsed_s": round(time.perf_counter() - started, 2),

@@ -34,6 +34,12 @@ ADAPTER_OWN_END_PX = 30.0
 # cable nearby crosses such a ray, it does not lie all along it).
 _BEYOND_PX = (28.0, 44.0)
 _BEYOND_HALF_ANGLE_DEG = 20.0
+# An end that runs into another strand (a T junction of the cable's skeleton, which the endpoint
+# detector does not count as a free end) is traced from this far back along its own cable: from the
+# junction itself the tracer may set off along the other strand. On development scenes (A1-A3 seeds
+# 1100-1109) 8, 15 and 25 px reached the same adapters, 0 px two wrong ones.
+TOUCHING_START_PX = 15.0
+SAME_END_PX = 20.0  # an end against a strand this close to a start already traced is that start's cable end
 _HEADING_POINTS = 3  # the heading is taken over the last few steps, steadier than the last one
 _ADAPTER_COLOUR = (0, 200, 255)  # BGR amber: every adapter
 _REACHED_COLOUR = (80, 230, 80)  # BGR green: the one the trace reached
@@ -97,9 +103,37 @@ def free_ends(ends_px: Sequence, adapters_px: Sequence, *, own_end_px: float = A
     return tuple((float(x), float(y)) for (x, y), distance in zip(ends, nearest) if distance > own_end_px)
 
 
+def starts_behind_touching_ends(touching_ends: Sequence, traced_starts_px: Sequence, *, back_px: float = TOUCHING_START_PX) -> tuple:
+    """Where to trace from each end against another strand (`perception.endpoints.TouchingEnd`), but those already traced."""
+    traced = _points(traced_starts_px, "traced_starts_px")
+    starts = []
+    for end in touching_ends:
+        start = np.asarray(end.xy, float) + back_px * np.asarray(end.stem_direction, float)
+        if len(traced) == 0 or np.linalg.norm(traced - np.asarray(end.xy, float), axis=1).min() > SAME_END_PX:
+            starts.append((float(start[0]), float(start[1])))
+    return tuple(starts)
+
+
+def reaching_unreached(results: Sequence[InspectionResult], more: Sequence[InspectionResult]) -> tuple[InspectionResult, ...]:
+    """Of `more`, the first trace to each adapter that none of `results` reached: only a cable the first traces missed is added."""
+    reached = {r.adapter_index for r in results if r.adapter_index is not None}
+    kept = []
+    for result in more:
+        if result.adapter_index is not None and result.adapter_index not in reached:
+            reached.add(result.adapter_index)
+            kept.append(result)
+    return tuple(kept)
+
+
 def ended_elsewhere(results: Sequence[InspectionResult]) -> tuple[InspectionResult, ...]:
     """The traces that stopped away from every adapter."""
     return tuple(r for r in results if r.adapter_index is None)
+
+
+def unreached_adapters(results: Sequence[InspectionResult], adapter_count: int) -> tuple[int, ...]:
+    """Adapters no trace reached: each is a cable not traced yet, or one whose trace went wrong."""
+    reached = {r.adapter_index for r in results}
+    return tuple(index for index in range(adapter_count) if index not in reached)
 
 
 def adapters_not_reached_once(results: Sequence[InspectionResult], adapter_count: int) -> tuple[int, ...]:

@@ -71,9 +71,11 @@ from behaviours.perception_actions import Capture, DetectEndpoints, EstimateStat
 from behaviours.session_limits import CycleLimit, SessionTimeLimit
 from behaviours.trees.inspect import (
     EachAdapterReachedOnce,
+    EveryAdapterReached,
     EveryTraceAtAnAdapter,
     FindAdapters,
     InspectCables,
+    InspectEndsAgainstStrands,
     ReportIncomplete,
     ReportInspection,
 )
@@ -166,6 +168,8 @@ OUR_NODES: dict[str, NodeType] = {
     "IsUntangled": NodeType(IsUntangled, "Condition"),
     "FindAdapters": NodeType(FindAdapters, "Action"),
     "InspectCables": NodeType(InspectCables, "Action"),
+    "EveryAdapterReached": NodeType(EveryAdapterReached, "Condition"),
+    "InspectEndsAgainstStrands": NodeType(InspectEndsAgainstStrands, "Action"),
     "ReportInspection": NodeType(ReportInspection, "Action"),
     "EveryTraceAtAnAdapter": NodeType(EveryTraceAtAnAdapter, "Condition"),
     "EachAdapterReachedOnce": NodeType(EachAdapterReachedOnce, "Condition"),

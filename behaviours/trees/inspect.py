@@ -1,12 +1,17 @@
 """The inspection tree: which adapter each cable in view plugs into (HANDLOOM's multi-cable inspection).
 
-    Capture -> Find Adapters -> Detect Endpoints -> Inspect Cables -> Report Inspection
+    Capture -> Find Adapters -> Detect Endpoints -> Inspect Cables
+      -> Every Adapter Traced To: Every Adapter Reached?, else Inspect Ends Against Strands
+      -> Report Inspection
       -> Inspection Verdict: Every Trace At An Adapter? and Each Adapter Reached Once?, else the
          session fails naming the cables that ended elsewhere and the adapters not reached once.
 
 One look, no motion: every free end in view is traced (an end at an adapter is the adapter's own,
-not a start). A trace that ends elsewhere is reported by where it ended, never matched to an
-adapter, and two traces at one adapter mean one of them is wrong, so neither passes as success.
+not a start). A cable whose end lies against another strand has no free end the detector finds, so
+an adapter no trace reached has the ends against strands traced too, and a trace that reaches an
+adapter nothing reached is that cable. A trace that ends elsewhere is reported by where it ended,
+never matched to an adapter, and two traces at one adapter mean one of them is wrong, so neither
+passes as success.
 """
 
 from __future__ import annotations
@@ -23,7 +28,14 @@ from behaviours.failures import FailureKind, report_failure
 from behaviours.jobs import JobBehaviour
 from behaviours.perception_actions import Capture, DetectEndpoints, timed_compute
 from config import AppConfig
-from perception.inspection import adapters_not_reached_once, draw_inspection, ended_elsewhere
+from perception.inspection import (
+    adapters_not_reached_once,
+    draw_inspection,
+    ended_elsewhere,
+    reaching_unreached,
+    starts_behind_touching_ends,
+    unreached_adapters,
+)
 
 ADAPTERS = "/adapters"  # tuple of (x, y) adapter pixels, as the perception service gives them
 INSPECTION = "/inspection"  # tuple of perception.inspection.InspectionResult, one per free end traced
@@ -65,6 +77,11 @@ def create_inspect_tree(config: AppConfig) -> py_trees.behaviour.Behaviour:
             FindAdapters("Find Adapters"),
             DetectEndpoints("Detect Endpoints"),
             InspectCables("Inspect Cables"),
+            Selector(
+                "Every Adapter Traced To",
+                memory=True,
+                children=[EveryAdapterReached("Every Adapter Reached?"), InspectEndsAgainstStrands("Inspect Ends Against Strands")],
+            ),
             ReportInspection("Report Inspection"),
             verdict,
         ],
@@ -116,24 +133,76 @@ class InspectCables(InspectionJob):
     def finish(self, traced) -> Status:
         results, pictures = traced
         self.blackboard.set(INSPECTION, results)
-        for index, (result, picture) in enumerate(zip(results, pictures)):
-            name = f"overlays/inspection_{index:02d}.png"
-            self.services.record.save_picture(name, picture)
-            self.services.record.event(
-                "inspection_trace",
-                cable=index,
-                start_px=list(result.start_px),
-                adapter_index=result.adapter_index,
-                ended_by=result.ended_by.value,
-                passed_adapters=list(result.passed_adapters),
-                trace_points=len(result.trace_px),
-                picture=name,
-            )
+        _record_traces(self.services, results, pictures, first_index=0)
         if not results:
             return self.fail(FailureKind.PRECONDITION, "no_free_end", "every end in view is an adapter's own: no cable to trace from")
         at_adapter = sum(r.adapter_index is not None for r in results)
         self.feedback_message = f"{len(results)} cable(s) traced, {at_adapter} to an adapter"
         return Status.SUCCESS
+
+
+class EveryAdapterReached(Condition):
+    """Some trace reached every adapter: no cable is left whose free end the detector may have missed."""
+
+    reads = (INSPECTION, ADAPTERS)
+
+    def check(self):
+        unreached = unreached_adapters(self.blackboard.get(INSPECTION), len(self.blackboard.get(ADAPTERS)))
+        return not unreached, "every adapter reached" if not unreached else f"adapter(s) {list(unreached)} not reached"
+
+
+class InspectEndsAgainstStrands(InspectionJob):
+    """Trace the ends that run into another strand, and keep each trace that reaches an adapter no trace reached.
+
+    Such an end is no free end to the endpoint detector, so its cable was not traced. A trace
+    from it that reaches an adapter already reached, or none, adds nothing (it is recorded, not kept).
+    """
+
+    reads = (*InspectionJob.reads, INSPECTION)
+    writes = (INSPECTION,)
+
+    def inputs(self):
+        return (*super().inputs(), self.blackboard.get(INSPECTION))
+
+    def work(self, inputs, cancel: threading.Event):
+        observation, _, adapters, results = inputs
+        touching = self.services.perception.touching_ends(observation)
+        starts = starts_behind_touching_ends(touching, [r.start_px for r in results])
+        more = inspect_charged(self.services, observation, starts, adapters) if starts else ()
+        kept = reaching_unreached(results, more)
+        return results, more, kept, [draw_inspection(observation.image, r, adapters) for r in kept]
+
+    def finish(self, traced) -> Status:
+        results, more, kept, pictures = traced
+        for result in more:
+            self.services.record.event(
+                "touching_end_trace",
+                start_px=list(result.start_px),
+                adapter_index=result.adapter_index,
+                ended_by=result.ended_by.value,
+                kept=result in kept,
+            )
+        self.blackboard.set(INSPECTION, results + kept)
+        _record_traces(self.services, kept, pictures, first_index=len(results))
+        self.feedback_message = f"{len(more)} end(s) against a strand traced, {len(kept)} to an adapter no trace reached"
+        return Status.SUCCESS
+
+
+def _record_traces(services, results, pictures, first_index: int) -> None:
+    """Each cable's trace picture and event, numbered on from `first_index`."""
+    for index, (result, picture) in enumerate(zip(results, pictures), start=first_index):
+        name = f"overlays/inspection_{index:02d}.png"
+        services.record.save_picture(name, picture)
+        services.record.event(
+            "inspection_trace",
+            cable=index,
+            start_px=list(result.start_px),
+            adapter_index=result.adapter_index,
+            ended_by=result.ended_by.value,
+            passed_adapters=list(result.passed_adapters),
+            trace_points=len(result.trace_px),
+            picture=name,
+        )
 
 
 class ReportInspection(py_trees.behaviour.Behaviour):

@@ -10,7 +10,8 @@ from behaviours.ticking import tick_until_done
 from behaviours.trees import create_tree
 from behaviours.trees.inspect import INSPECTION
 from config import load_config
-from perception.inspection import InspectionEnd, InspectionResult
+from perception.endpoints import TouchingEnd
+from perception.inspection import TOUCHING_START_PX, InspectionEnd, InspectionResult
 
 ADAPTERS = [(600.0, 100.0), (60.0, 240.0), (680.0, 340.0)]
 ENDS = [(460.0, 550.0), (450.0, 260.0), (640.0, 590.0), (605.0, 112.0)]  # the last is adapter 0's own end
@@ -72,3 +73,41 @@ def test_a_workcell_without_adapter_positions_stops_before_tracing(make_services
     assert status == Status.FAILURE
     assert board.get(keys.FAILURE).code == "no_adapters"
     assert perception.inspected == []
+
+
+def test_a_cable_whose_end_lies_against_a_strand_is_traced_from_that_end_when_its_adapter_is_unreached(make_services):
+    free = ENDS[:2] + ENDS[3:]  # the detector misses (640, 590): that end runs into another strand
+    touching = TouchingEnd((640.0, 575.0), (0.0, 1.0))
+    start = (640.0, 575.0 + TOUCHING_START_PX)
+    first, second = (result(ENDS[0], 2), result(ENDS[1], 0)), (result(start, 1),)
+    perception = ScriptedPerception(endpoints=[free], touching=[touching], adapter_positions=ADAPTERS, inspections=[first, second])
+    services = make_services(perception)
+    status, board = run(services)
+    assert status == Status.SUCCESS
+    assert perception.inspected == [(free, ADAPTERS), ([start], ADAPTERS)]
+    assert [r.adapter_index for r in board.get(INSPECTION)] == [2, 0, 1]
+    assert events(services, "touching_end_trace") == [{"start_px": list(start), "adapter_index": 1, "ended_by": "adapter", "kept": True}]
+    assert [e["name"] for e in events(services, "picture")] == [f"overlays/inspection_{k:02d}.png" for k in range(3)]
+
+
+def test_a_trace_from_an_end_against_a_strand_to_an_adapter_already_reached_adds_no_cable(make_services):
+    free = ENDS[:2] + ENDS[3:]
+    first, second = (result(ENDS[0], 2), result(ENDS[1], 0)), (result((640.0, 590.0), 0),)
+    perception = ScriptedPerception(
+        endpoints=[free], touching=[TouchingEnd((640.0, 575.0), (0.0, 1.0))], adapter_positions=ADAPTERS, inspections=[first, second]
+    )
+    services = make_services(perception)
+    status, board = run(services)
+    assert status == Status.FAILURE
+    assert [r.adapter_index for r in board.get(INSPECTION)] == [2, 0]
+    assert "adapter 1 reached by 0 traces" in board.get(keys.FAILURE).message
+    assert events(services, "touching_end_trace")[0]["kept"] is False
+
+
+def test_with_every_adapter_reached_no_end_against_a_strand_is_traced(make_services):
+    traced = (result(ENDS[0], 2), result(ENDS[1], 0), result(ENDS[2], 1))
+    perception = ScriptedPerception(
+        endpoints=[ENDS], touching=[TouchingEnd((10.0, 10.0), (1.0, 0.0))], adapter_positions=ADAPTERS, inspections=[traced]
+    )
+    status, _ = run(make_services(perception))
+    assert status == Status.SUCCESS and len(perception.inspected) == 1

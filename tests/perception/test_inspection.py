@@ -7,13 +7,17 @@ import pytest
 
 from config import load_config
 from hardware.sim.rendering import CableDrawing, render_cables
+from perception.endpoints import TouchingEnd, detect_endpoints, detect_touching_ends
 from perception.inspection import (
     InspectionEnd,
+    InspectionResult,
     adapters_not_reached_once,
     draw_inspection,
     every_cable_at_an_adapter,
     free_ends,
     inspect_cables,
+    reaching_unreached,
+    starts_behind_touching_ends,
 )
 
 SHAPE_HW = (480, 640)
@@ -87,3 +91,29 @@ def test_a_simulated_a1_scene_names_each_cables_own_adapter():
     cases = scene_cases("A1", 500)  # a development seed, outside the benchmark's held-out range
     results = inspect_cables(cases[0].image, [c.start_xy for c in cases], cases[0].endpoints)  # the learned tracer
     assert [r.adapter_index for r in results] == [c.cable for c in cases] == [0, 1, 2]
+
+
+def test_a_cable_whose_end_lies_against_another_strand_is_traced_from_behind_that_end():
+    """Cable 1's end touches cable 0's side: the endpoint detector finds no free end of it, the T junction does."""
+    first, first_adapter = _with_adapter(_line((60, 150), (560, 150)), 0.004)
+    second, second_adapter = _with_adapter(_line((300, 150 + 2 * RADIUS_PX), (300, 440)), 0.004)
+    image, adapters = _render([first, second]), np.array([first_adapter, second_adapter])
+    ends = free_ends([e.xy for e in detect_endpoints(image)], adapters)
+    assert len(ends) == 1 and np.allclose(ends[0], (60, 150), atol=3)
+    starts = starts_behind_touching_ends(detect_touching_ends(image), ends)
+    assert len(starts) == 1 and abs(starts[0][0] - 300) < 3 and 160 < starts[0][1] < 175  # on its own cable, clear of the junction
+    (traced,) = inspect_cables(image, starts, adapters)
+    assert traced.adapter_index == 1
+
+
+def test_ends_against_strands_already_traced_are_skipped_and_only_unreached_adapters_are_added():
+    touching = [TouchingEnd((100.0, 100.0), (1.0, 0.0)), TouchingEnd((300.0, 300.0), (0.0, -1.0))]
+    assert starts_behind_touching_ends(touching, [(105.0, 110.0)]) == ((300.0, 285.0),)
+    traced = (InspectionResult((0.0, 0.0), 0, InspectionEnd.ADAPTER, np.zeros((2, 2)), 2, 0.0),)
+    again, new, twice, lost = (
+        InspectionResult(
+            (9.0, 9.0), adapter, InspectionEnd.ADAPTER if adapter is not None else InspectionEnd.LOST, np.zeros((2, 2)), 2, 0.0
+        )
+        for adapter in (0, 1, 1, None)
+    )
+    assert reaching_unreached(traced, [again, new, twice, lost]) == (new,)

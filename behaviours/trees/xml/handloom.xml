@@ -128,6 +128,8 @@
     <Condition ID="IsUntangled" />
     <Action ID="FindAdapters" />
     <Action ID="InspectCables" />
+    <Condition ID="EveryAdapterReached" />
+    <Action ID="InspectEndsAgainstStrands" />
     <Action ID="ReportInspection" />
     <Condition ID="EveryTraceAtAnAdapter" />
     <Condition ID="EachAdapterReachedOnce" />

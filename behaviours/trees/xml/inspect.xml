@@ -7,6 +7,10 @@
       <FindAdapters name="Find Adapters"/>
       <DetectEndpoints name="Detect Endpoints"/>
       <InspectCables name="Inspect Cables"/>
+      <Fallback name="Every Adapter Traced To">
+        <EveryAdapterReached name="Every Adapter Reached?"/>
+        <InspectEndsAgainstStrands name="Inspect Ends Against Strands"/>
+      </Fallback>
       <ReportInspection name="Report Inspection"/>
       <Fallback name="Inspection Verdict">
         <Sequence name="Every Cable At An Adapter">
@@ -74,6 +78,8 @@
     <Condition ID="IsUntangled" />
     <Action ID="FindAdapters" />
     <Action ID="InspectCables" />
+    <Condition ID="EveryAdapterReached" />
+    <Action ID="InspectEndsAgainstStrands" />
     <Action ID="ReportInspection" />
     <Condition ID="EveryTraceAtAnAdapter" />
     <Condition ID="EachAdapterReachedOnce" />
