@@ -45,7 +45,6 @@ from perception.inspection import (  # noqa: E402
 )
 from perception.tracing import METHODS  # noqa: E402
 from perception.tracing.evaluation import FAILURES, score_trace  # noqa: E402
-from perception.tracing.stopping import ENDPOINT_RADIUS_PX  # noqa: E402
 
 RESULTS = Path(__file__).resolve().parent / "results"
 SCENES_FILE = RESULTS / "inspection_scenes.jsonl"
@@ -101,10 +100,11 @@ def _cable_row(case: Case, result) -> dict:
 
 
 def _cable_at(start_px, cases: list[Case]) -> int | None:
-    """The cable whose true free end a detected start lies on (within the tracer's endpoint radius)."""
-    distances = np.linalg.norm(np.array([c.start_xy for c in cases]) - np.asarray(start_px), axis=1)
+    """The cable a start lies on (its centreline within the scoring tolerance): a start behind an end against a strand lies
+    on its cable a little way from the end itself."""
+    distances = [np.linalg.norm(c.centreline_px - np.asarray(start_px), axis=1).min() for c in cases]
     best = int(np.argmin(distances))
-    return cases[best].cable if distances[best] <= ENDPOINT_RADIUS_PX else None
+    return cases[best].cable if distances[best] <= cases[best].tolerance_px else None
 
 
 def run(tiers: tuple[str, ...], seeds: range, methods: tuple[str, ...], config: AppConfig, scenes_file: Path) -> None:
@@ -135,9 +135,9 @@ def scene_table(rows: list[dict], tiers: tuple[str, ...], methods: tuple[str, ..
     head = (
         "| tier | method | scenes: every cable to its own adapter | cables to their own adapter | paper (cables) | "
         + " | ".join(ENDINGS)
-        + " | tree: success (wrong) from detected ends |"
+        + " | tree: success (wrong) from detected ends | of those, with ends against strands |"
     )
-    lines = [head, "|" + " --- |" * (6 + len(ENDINGS))]
+    lines = [head, "|" + " --- |" * (7 + len(ENDINGS))]
     for tier in tiers + ("all",):
         for method in methods:
             subset = [r for r in rows if (tier == "all" or r["tier"] == tier) and r["method"] == method]
@@ -147,12 +147,13 @@ def scene_table(rows: list[dict], tiers: tuple[str, ...], methods: tuple[str, ..
             endings = Counter(c["failure"] for c in cables)
             tree = sum(r["tree_success"] for r in subset)
             wrong = sum(r["tree_success"] and not r["tree_correct"] for r in subset)
+            touching = sum(r["tree_success"] and r.get("from_touching_ends", 0) > 0 for r in subset)
             paper = (PAPER if method == "learned" else PAPER_ANALYTIC).get(tier, "80 %" if method == "learned" else "6/90")
             lines.append(
                 f"| {tier} | {method} | {_rate(sum(r['success'] for r in subset), len(subset))} "
                 f"| {_rate(sum(c['own_adapter'] for c in cables), len(cables))} | {paper} | "
                 + " | ".join(str(endings.get(e, 0)) for e in ENDINGS)
-                + f" | {tree}/{len(subset)} ({wrong}) |"
+                + f" | {tree}/{len(subset)} ({wrong}) | {touching} |"
             )
     return "\n".join(lines)
 
@@ -184,8 +185,10 @@ def report(rows: list[dict], tiers: tuple[str, ...], seeds: range, methods: tupl
         "Each cable is traced from its true free end with all three adapters given; it succeeds when the trace stops at its own "
         "adapter (a trace that stops elsewhere is counted by where it stopped, never matched to an adapter). A scene succeeds when "
         "all three do. The paper's figures (real robot, one cable per trial) compare with the per-cable rate; the goal is >= 95 %. "
-        "Last column: the `inspect` tree's verdict on the same image from the free ends the endpoint detector finds "
-        "(every trace at an adapter, each adapter reached once), and in brackets how many of those successes named a wrong adapter.",
+        "Last columns: the `inspect` tree's verdict on the same image from the free ends the endpoint detector finds, and, "
+        "with an adapter left unreached, the ends against other strands (every trace at an adapter, each adapter reached once); "
+        "in brackets how many of those successes named a wrong adapter for the cable its start lies on; then how many of "
+        "the successes needed an end against a strand.",
         "",
         "## By tier",
         "",
