@@ -85,16 +85,19 @@ class CablePerception:
     def adapters(self, observation: Observation):
         return self.adapters_px()
 
-    def inspect(self, observation: Observation, ends_xy, adapters_xy):
+    def inspect(self, observation: Observation, ends_xy, adapters_xy, *, other_tracer: bool = False):
+        """Each free end among `ends_xy` traced to the adapters, by the session's tracer or (`other_tracer`) the other one."""
         from perception.inspection import free_ends, inspect_cables
+        from perception.tracing import METHODS
 
         perception = self.config.perception
         starts = free_ends(list(ends_xy), list(adapters_xy))
+        method = next(m for m in METHODS if m != perception.tracer) if other_tracer else perception.tracer
         return inspect_cables(
             observation.image,
             starts,
             list(adapters_xy),
-            method=perception.tracer,
+            method=method,
             step_px=perception.step_px,
             max_steps=perception.max_steps,
         )

@@ -50,8 +50,9 @@ class PerceptionService(Protocol):
     def adapters(self, observation: Observation) -> Sequence[tuple[float, float]]:
         """(x, y) of each cable's adapter, the ports an inspection traces to; empty where the workcell knows none."""
 
-    def inspect(self, observation: Observation, ends_xy, adapters_xy) -> Sequence[Any]:
-        """A `perception.inspection.InspectionResult` per free end among `ends_xy` (an end at an adapter is not one)."""
+    def inspect(self, observation: Observation, ends_xy, adapters_xy, *, other_tracer: bool = False) -> Sequence[Any]:
+        """A `perception.inspection.InspectionResult` per free end among `ends_xy` (an end at an adapter is not one),
+        traced by the session's tracer or, with `other_tracer`, by the other one (a second opinion)."""
 
 
 class ManipulationService(Protocol):

@@ -8,7 +8,7 @@ traced from its true free end with every adapter given (`perception.inspection.i
 a scene succeeds when every cable reaches its own adapter. The same image is inspected again the
 way the `inspect` tree does it (free ends as the endpoint detector finds them; with an adapter left
 unreached, the ends against other strands too, keeping a trace that reaches an adapter nothing
-reached) and judged by the tree's rule, to count how often the tree would end a session with success, and how often wrongly.
+reached; then the disputed traces again with the other tracer) and judged by the tree's rule, to count how often the tree would end a session with success, and how often wrongly.
 Each scene is appended to a JSONL file as it finishes, so a rerun skips the scenes done;
 benchmarks/results/inspection.md is written from that file.
 """
@@ -36,6 +36,7 @@ from hardware.sim.scenes import SceneRejected  # noqa: E402
 from perception.endpoints import detect_endpoints, detect_touching_ends  # noqa: E402
 from perception.inspection import (  # noqa: E402
     InspectionEnd,
+    disputed,
     every_cable_at_an_adapter,
     free_ends,
     inspect_cables,
@@ -67,6 +68,11 @@ def inspect_scene(cases: list[Case], method: str) -> dict:
         detected += reaching_unreached(
             detected, inspect_cables(image, free_ends(starts, adapters), adapters, method=method) if starts else ()
         )
+    retraced = disputed(detected)
+    if retraced:  # the tree's Traces Agree?, else Retrace Disputed Cables With The Other Tracer
+        other = next(m for m in METHODS if m != method)
+        again = inspect_cables(image, [detected[k].start_px for k in retraced], adapters, method=other)
+        detected = tuple(again[retraced.index(k)] if k in retraced else r for k, r in enumerate(detected))
     verdict = every_cable_at_an_adapter(detected, len(adapters))
     return {
         "tier": cases[0].tier,
@@ -76,6 +82,7 @@ def inspect_scene(cases: list[Case], method: str) -> dict:
         "success": all(c["own_adapter"] for c in cables),
         "detected_free_ends": from_free_ends,
         "from_touching_ends": len(detected) - from_free_ends,
+        "second_opinions": len(retraced),
         "tree_success": verdict,
         "tree_correct": verdict and all(_cable_at(r.start_px, cases) == r.adapter_index for r in detected),
         "elapsed_s": round(time.perf_counter() - started, 2),
@@ -135,9 +142,9 @@ def scene_table(rows: list[dict], tiers: tuple[str, ...], methods: tuple[str, ..
     head = (
         "| tier | method | scenes: every cable to its own adapter | cables to their own adapter | paper (cables) | "
         + " | ".join(ENDINGS)
-        + " | tree: success (wrong) from detected ends | of those, with ends against strands |"
+        + " | tree: success (wrong) from detected ends | of those, with ends against strands | ... with a second opinion |"
     )
-    lines = [head, "|" + " --- |" * (7 + len(ENDINGS))]
+    lines = [head, "|" + " --- |" * (8 + len(ENDINGS))]
     for tier in tiers + ("all",):
         for method in methods:
             subset = [r for r in rows if (tier == "all" or r["tier"] == tier) and r["method"] == method]
@@ -148,12 +155,13 @@ def scene_table(rows: list[dict], tiers: tuple[str, ...], methods: tuple[str, ..
             tree = sum(r["tree_success"] for r in subset)
             wrong = sum(r["tree_success"] and not r["tree_correct"] for r in subset)
             touching = sum(r["tree_success"] and r.get("from_touching_ends", 0) > 0 for r in subset)
+            second = sum(r["tree_success"] and r.get("second_opinions", 0) > 0 for r in subset)
             paper = (PAPER if method == "learned" else PAPER_ANALYTIC).get(tier, "80 %" if method == "learned" else "6/90")
             lines.append(
                 f"| {tier} | {method} | {_rate(sum(r['success'] for r in subset), len(subset))} "
                 f"| {_rate(sum(c['own_adapter'] for c in cables), len(cables))} | {paper} | "
                 + " | ".join(str(endings.get(e, 0)) for e in ENDINGS)
-                + f" | {tree}/{len(subset)} ({wrong}) | {touching} |"
+                + f" | {tree}/{len(subset)} ({wrong}) | {touching} | {second} |"
             )
     return "\n".join(lines)
 
@@ -188,7 +196,7 @@ def report(rows: list[dict], tiers: tuple[str, ...], seeds: range, methods: tupl
         "Last columns: the `inspect` tree's verdict on the same image from the free ends the endpoint detector finds, and, "
         "with an adapter left unreached, the ends against other strands (every trace at an adapter, each adapter reached once); "
         "in brackets how many of those successes named a wrong adapter for the cable its start lies on; then how many of "
-        "the successes needed an end against a strand.",
+        "the successes needed an end against a strand, and how many a second opinion (disputed traces traced again by the other tracer).",
         "",
         "## By tier",
         "",

@@ -125,6 +125,12 @@ def reaching_unreached(results: Sequence[InspectionResult], more: Sequence[Inspe
     return tuple(kept)
 
 
+def disputed(results: Sequence[InspectionResult]) -> tuple[int, ...]:
+    """Indices of the traces that cannot all be right: those that ended elsewhere, and every trace at an adapter another also reached."""
+    reached = Counter(r.adapter_index for r in results if r.adapter_index is not None)
+    return tuple(k for k, r in enumerate(results) if r.adapter_index is None or reached[r.adapter_index] > 1)
+
+
 def ended_elsewhere(results: Sequence[InspectionResult]) -> tuple[InspectionResult, ...]:
     """The traces that stopped away from every adapter."""
     return tuple(r for r in results if r.adapter_index is None)

@@ -78,6 +78,8 @@ from behaviours.trees.inspect import (
     InspectEndsAgainstStrands,
     ReportIncomplete,
     ReportInspection,
+    RetraceDisputed,
+    TracesAgree,
 )
 from behaviours.trees.tie_knot import FindTargetCable, MapAction, MatchesDemonstration, PickAndPlace, ReplayDemonstration, TraceTargetCable
 from config import AppConfig
@@ -170,6 +172,8 @@ OUR_NODES: dict[str, NodeType] = {
     "InspectCables": NodeType(InspectCables, "Action"),
     "EveryAdapterReached": NodeType(EveryAdapterReached, "Condition"),
     "InspectEndsAgainstStrands": NodeType(InspectEndsAgainstStrands, "Action"),
+    "TracesAgree": NodeType(TracesAgree, "Condition"),
+    "RetraceDisputed": NodeType(RetraceDisputed, "Action"),
     "ReportInspection": NodeType(ReportInspection, "Action"),
     "EveryTraceAtAnAdapter": NodeType(EveryTraceAtAnAdapter, "Condition"),
     "EachAdapterReachedOnce": NodeType(EachAdapterReachedOnce, "Condition"),

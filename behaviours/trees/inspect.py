@@ -30,6 +30,7 @@ from behaviours.perception_actions import Capture, DetectEndpoints, timed_comput
 from config import AppConfig
 from perception.inspection import (
     adapters_not_reached_once,
+    disputed,
     draw_inspection,
     ended_elsewhere,
     reaching_unreached,
@@ -42,7 +43,7 @@ INSPECTION = "/inspection"  # tuple of perception.inspection.InspectionResult, o
 INCOMPLETE = "cable_not_at_adapter"  # the failure code of an inspection that did not trace every cable to its own adapter
 
 
-def inspect_charged(services, observation, ends, adapters) -> tuple:
+def inspect_charged(services, observation, ends, adapters, *, other_tracer: bool = False) -> tuple:
     """The perception service's inspection, charged to the session clock as one estimate by its traces' steps.
 
     An estimate is the nearest row of the clock's cost table: tracing dominates both.
@@ -50,7 +51,7 @@ def inspect_charged(services, observation, ends, adapters) -> tuple:
     return timed_compute(
         services,
         "estimate",
-        lambda: tuple(services.perception.inspect(observation, ends, adapters)),
+        lambda: tuple(services.perception.inspect(observation, ends, adapters, other_tracer=other_tracer)),
         trace_steps=lambda results: sum(r.steps for r in results),
     )
 
@@ -81,6 +82,11 @@ def create_inspect_tree(config: AppConfig) -> py_trees.behaviour.Behaviour:
                 "Every Adapter Traced To",
                 memory=True,
                 children=[EveryAdapterReached("Every Adapter Reached?"), InspectEndsAgainstStrands("Inspect Ends Against Strands")],
+            ),
+            Selector(
+                "Traces Agree",
+                memory=True,
+                children=[TracesAgree("Traces Agree?"), RetraceDisputed("Retrace Disputed Cables With The Other Tracer")],
             ),
             ReportInspection("Report Inspection"),
             verdict,
@@ -188,6 +194,44 @@ class InspectEndsAgainstStrands(InspectionJob):
         return Status.SUCCESS
 
 
+class RetraceDisputed(InspectionJob):
+    """Trace again, with the other tracer, each cable whose trace cannot be right: it ended away from every adapter, or
+    another trace reached its adapter too. The two tracers fail in different places, so a second opinion often
+    settles the dispute; the verdict still judges the result, so a dispute it does not settle fails as before."""
+
+    reads = (*InspectionJob.reads, INSPECTION)
+    writes = (INSPECTION,)
+
+    def inputs(self):
+        return (*super().inputs(), self.blackboard.get(INSPECTION))
+
+    def work(self, inputs, cancel: threading.Event):
+        observation, _, adapters, results = inputs
+        indices = disputed(results)
+        again = inspect_charged(self.services, observation, [results[k].start_px for k in indices], adapters, other_tracer=True)
+        replaced = list(results)
+        for index, result in zip(indices, again):
+            replaced[index] = result
+        return tuple(replaced), indices, again, [draw_inspection(observation.image, r, adapters) for r in again]
+
+    def finish(self, retraced) -> Status:
+        results, indices, again, pictures = retraced
+        for index, result, picture in zip(indices, again, pictures):
+            name = f"overlays/inspection_{index:02d}_second_opinion.png"
+            self.services.record.save_picture(name, picture)
+            self.services.record.event(
+                "second_opinion_trace",
+                cable=index,
+                start_px=list(result.start_px),
+                adapter_index=result.adapter_index,
+                ended_by=result.ended_by.value,
+                picture=name,
+            )
+        self.blackboard.set(INSPECTION, results)
+        self.feedback_message = f"{len(indices)} disputed trace(s) retraced: " + ", ".join(_describe(k, results[k]) for k in indices)
+        return Status.SUCCESS
+
+
 def _record_traces(services, results, pictures, first_index: int) -> None:
     """Each cable's trace picture and event, numbered on from `first_index`."""
     for index, (result, picture) in enumerate(zip(results, pictures), start=first_index):
@@ -231,6 +275,16 @@ class EveryTraceAtAnAdapter(Condition):
     def check(self):
         elsewhere = ended_elsewhere(self.blackboard.get(INSPECTION))
         return not elsewhere, "every trace at an adapter" if not elsewhere else f"{len(elsewhere)} ended elsewhere"
+
+
+class TracesAgree(Condition):
+    """Every trace reached an adapter and no two reached the same one: no trace is in dispute."""
+
+    reads = (INSPECTION,)
+
+    def check(self):
+        contested = disputed(self.blackboard.get(INSPECTION))
+        return not contested, "no trace in dispute" if not contested else f"{len(contested)} trace(s) in dispute"
 
 
 class EachAdapterReachedOnce(Condition):

@@ -134,3 +134,17 @@ def test_an_end_pull_is_planned_from_the_end_and_its_own_cables_direction(monkey
     with pytest.raises(JobFailed):
         _manipulation().pull_end_off_strand(None, end, threading.Event())
     assert (seen["end_px"], seen["stem_direction"]) == (end.xy, end.stem_direction)
+
+
+@pytest.mark.parametrize(("tracer", "other"), [("learned", "analytic"), ("analytic", "learned")])
+def test_an_inspection_runs_the_sessions_tracer_and_a_second_opinion_the_other_one(monkeypatch, tracer, other):
+    import perception.inspection
+
+    config = load_config(overrides={"perception": {"tracer": tracer}})
+    methods = []
+    monkeypatch.setattr(perception.inspection, "inspect_cables", lambda image, starts, adapters, **kwargs: methods.append(kwargs["method"]))
+    perception_service = CablePerception(config, Workspace.from_config(config), requirements=None)
+    observation = SimpleNamespace(image=None, depth_m=None)
+    perception_service.inspect(observation, [(1.0, 2.0)], [(300.0, 300.0)])
+    perception_service.inspect(observation, [(1.0, 2.0)], [(300.0, 300.0)], other_tracer=True)
+    assert methods == [tracer, other]

@@ -109,7 +109,15 @@ class ScriptedPerception:
     def adapters(self, observation):
         return list(self.adapter_positions)
 
-    def inspect(self, observation, ends_xy, adapters_xy):
+    second_opinions: list = field(default_factory=list)  # what each other-tracer inspect() returns; none: it agrees with the first
+
+    def inspect(self, observation, ends_xy, adapters_xy, *, other_tracer=False):
+        if other_tracer:
+            self.inspected.append((list(ends_xy), list(adapters_xy), "other tracer"))
+            if self.second_opinions:
+                return self.second_opinions.pop(0)
+            first = {tuple(r.start_px): r for r in self.inspections[0]}
+            return tuple(first[tuple(end)] for end in ends_xy)
         self.inspected.append((list(ends_xy), list(adapters_xy)))
         return self.inspections.pop(0) if len(self.inspections) > 1 else self.inspections[0]
 

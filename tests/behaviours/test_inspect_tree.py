@@ -111,3 +111,26 @@ def test_with_every_adapter_reached_no_end_against_a_strand_is_traced(make_servi
     )
     status, _ = run(make_services(perception))
     assert status == Status.SUCCESS and len(perception.inspected) == 1
+
+
+def test_two_traces_at_one_adapter_are_traced_again_by_the_other_tracer_which_can_settle_it(make_services):
+    traced = (result(ENDS[0], 2), result(ENDS[1], 2), result(ENDS[2], 1))
+    settled = (result(ENDS[0], 2), result(ENDS[1], 0))
+    perception = ScriptedPerception(endpoints=[ENDS], adapter_positions=ADAPTERS, inspections=[traced], second_opinions=[settled])
+    services = make_services(perception)
+    status, board = run(services)
+    assert status == Status.SUCCESS
+    assert perception.inspected[1] == ([ENDS[0], ENDS[1]], ADAPTERS, "other tracer")  # only the disputed ones
+    assert [r.adapter_index for r in board.get(INSPECTION)] == [2, 0, 1]
+    assert [(e["cable"], e["adapter_index"]) for e in events(services, "second_opinion_trace")] == [(0, 2), (1, 0)]
+
+
+def test_a_second_opinion_that_does_not_settle_the_dispute_fails_naming_what_it_found(make_services):
+    traced = (result(ENDS[0], 2), result(ENDS[1], None, InspectionEnd.LOST), result(ENDS[2], 1))
+    perception = ScriptedPerception(
+        endpoints=[ENDS], adapter_positions=ADAPTERS, inspections=[traced], second_opinions=[(result(ENDS[1], 1),)]
+    )
+    services = make_services(perception)
+    status, board = run(services)
+    assert status == Status.FAILURE
+    assert "adapter 1 reached by 2 traces" in board.get(keys.FAILURE).message

@@ -11,6 +11,10 @@
         <EveryAdapterReached name="Every Adapter Reached?"/>
         <InspectEndsAgainstStrands name="Inspect Ends Against Strands"/>
       </Fallback>
+      <Fallback name="Traces Agree">
+        <TracesAgree name="Traces Agree?"/>
+        <RetraceDisputed name="Retrace Disputed Cables With The Other Tracer"/>
+      </Fallback>
       <ReportInspection name="Report Inspection"/>
       <Fallback name="Inspection Verdict">
         <Sequence name="Every Cable At An Adapter">
@@ -80,6 +84,8 @@
     <Action ID="InspectCables" />
     <Condition ID="EveryAdapterReached" />
     <Action ID="InspectEndsAgainstStrands" />
+    <Condition ID="TracesAgree" />
+    <Action ID="RetraceDisputed" />
     <Action ID="ReportInspection" />
     <Condition ID="EveryTraceAtAnAdapter" />
     <Condition ID="EachAdapterReachedOnce" />

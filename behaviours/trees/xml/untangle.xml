@@ -201,6 +201,8 @@
     <Action ID="InspectCables" />
     <Condition ID="EveryAdapterReached" />
     <Action ID="InspectEndsAgainstStrands" />
+    <Condition ID="TracesAgree" />
+    <Action ID="RetraceDisputed" />
     <Action ID="ReportInspection" />
     <Condition ID="EveryTraceAtAnAdapter" />
     <Condition ID="EachAdapterReachedOnce" />
