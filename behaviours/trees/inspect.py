@@ -2,6 +2,7 @@
 
     Capture -> Find Adapters -> Detect Endpoints -> Inspect Cables
       -> Every Adapter Traced To: Every Adapter Reached?, else Inspect Ends Against Strands
+      -> Traces Agree: Traces Agree?, else Retrace Disputed Cables With The Other Tracer
       -> Report Inspection
       -> Inspection Verdict: Every Trace At An Adapter? and Each Adapter Reached Once?, else the
          session fails naming the cables that ended elsewhere and the adapters not reached once.
@@ -9,9 +10,11 @@
 One look, no motion: every free end in view is traced (an end at an adapter is the adapter's own,
 not a start). A cable whose end lies against another strand has no free end the detector finds, so
 an adapter no trace reached has the ends against strands traced too, and a trace that reaches an
-adapter nothing reached is that cable. A trace that ends elsewhere is reported by where it ended,
-never matched to an adapter, and two traces at one adapter mean one of them is wrong, so neither
-passes as success.
+adapter nothing reached is that cable. A trace that ended elsewhere, or that shares its adapter
+with another, is traced once more by the other tracer (the learned and the analytic tracer go wrong
+in different places). What then still ends elsewhere is reported by where it ended, never matched
+to an adapter, and two traces still at one adapter mean one of them is wrong, so neither passes as
+success.
 """
 
 from __future__ import annotations
