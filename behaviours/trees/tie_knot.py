@@ -118,7 +118,8 @@ class ReplayDemonstration(Repeat):
     def _publish_step(self) -> None:
         self.blackboard.set(STEP, self.success)
         count = self.num_success
-        self.feedback_message = f"action {self.success + 1} of {count}" if self.success < count else f"all {count} actions replayed"
+        done = f"action {self.success + 1} of {count}" if self.success < count else f"all {count} actions replayed"
+        self.feedback_message = f"{self.demonstration.knot}: {done}"
 
 
 class FindTargetCable(InspectionJob):

@@ -121,7 +121,7 @@ def test_the_snapshot_says_which_action_runs(make_services, tmp_path):
         if tree.root.status == Status.SUCCESS:
             break
         time.sleep(0.001)
-    assert {"action 1 of 3", "action 2 of 3", "action 3 of 3", "all 3 actions replayed"} <= seen
+    assert {"3_1: action 1 of 3", "3_1: action 2 of 3", "3_1: action 3 of 3", "3_1: all 3 actions replayed"} <= seen
 
 
 def test_a_cable_that_diverges_from_the_demonstration_stops_the_replay_naming_the_action(make_services, tmp_path):
