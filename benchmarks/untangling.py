@@ -33,6 +33,7 @@ with `carried_from_minutes`, instead of being run again. `--no-carry-over` runs 
 import argparse
 import json
 import platform
+import subprocess
 import sys
 from collections import Counter
 from dataclasses import asdict, dataclass, replace
@@ -76,6 +77,7 @@ class Episode:
     knots_left: int | None = None  # prime knots in the ground truth at the end (None: unnamed, or not recorded)
     machine: str | None = None  # the CPU it ran on (None: not recorded); sessions repeat exactly only on the same one
     session_minutes: float | None = None  # on the session clock at the end (None: not recorded)
+    code: str | None = None  # the commit the episode ran at, "+" after it where the tree had changes (None: not recorded)
 
     @property
     def success(self) -> bool:
@@ -90,7 +92,7 @@ def run_episode(system: str, tier: str, seed: int, out_dir: str, max_minutes: fl
     config = presets.load(system, overrides={"session": session})
     knots = _scene_knots(config)
     summary = run_session(config, printer=lambda *_: None)
-    return episode_of(system, max_minutes, knots, asdict(summary), this_machine())
+    return replace(episode_of(system, max_minutes, knots, asdict(summary), this_machine()), code=this_code())
 
 
 def recovered_episode(folder: Path, machine: str) -> Episode:
@@ -159,6 +161,19 @@ def _scene_knots(config) -> int:
     from hardware.sim.scenes import generate_valid_scene
 
     return sum(summand_count(name) for name in generate_valid_scene(config.session.scene, config.session.seed, config).expected)
+
+
+def this_code() -> str | None:
+    """The commit of the code running now ("+" where tracked files differ from it); None outside a git checkout."""
+    root = Path(__file__).resolve().parents[1]
+    try:
+        commit = subprocess.run(["git", "-C", str(root), "rev-parse", "--short", "HEAD"], capture_output=True, text=True, check=True)
+        changes = subprocess.run(
+            ["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no"], capture_output=True, text=True, check=True
+        )
+    except (OSError, subprocess.CalledProcessError):
+        return None
+    return commit.stdout.strip() + ("+" if changes.stdout.strip() else "")
 
 
 def this_machine() -> str:
@@ -400,7 +415,7 @@ def main(argv: list[str] | None = None) -> None:
     text = (
         f"Episodes: `{_command(args, present, seeds)}` (appends to {episodes_file.name}; "
         f"`--report` rebuilds this table from it). Seed set `{args.set}`: seeds {seeds[0] if seeds else '-'}-{seeds[-1] if seeds else '-'}; "
-        f"sessions capped at {args.max_minutes:g} session minutes (robot time + compute).{_carried_note(episodes)}\n\n"
+        f"sessions capped at {args.max_minutes:g} session minutes (robot time + compute).{_carried_note(episodes)}{_code_note(episodes)}\n\n"
         f"Systems:\n{systems}\n\n{table(episodes, args.tiers)}\n\n"
         f"{'Paired, on the same seeds:' + chr(10) + chr(10) + paired + chr(10) + chr(10) if paired else ''}{shown}"
         f"Outcomes:\n{legend}\n\n{failure_table(episodes, args.tiers)}\n"
@@ -410,6 +425,12 @@ def main(argv: list[str] | None = None) -> None:
     errors = [e for e in episodes if e.outcome == "error"]
     if errors:
         raise SystemExit(f"{len(errors)} episode(s) failed twice and are recorded as errors; a rerun tries them again")
+
+
+def _code_note(episodes: list[Episode]) -> str:
+    """Which commits the rows ran at: a table is one system's only where every row ran the same code."""
+    counts = Counter(e.code or "not recorded" for e in episodes)
+    return " Code the rows ran at: " + ", ".join(f"{code} ({count})" for code, count in sorted(counts.items())) + "."
 
 
 def _recover(folders: list[Path], episodes_file: Path) -> None:

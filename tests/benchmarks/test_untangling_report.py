@@ -1,7 +1,9 @@
 """The untangling report counts knots the way the paper does (a D3 cable holds two), and names its systems and command."""
 
 import argparse
+import dataclasses
 import json
+import subprocess
 from collections import Counter
 
 import pytest
@@ -12,6 +14,7 @@ from benchmarks.untangling import (
     RESULTS,
     Episode,
     _append,
+    _code_note,
     _command,
     _load,
     error_episode,
@@ -19,6 +22,7 @@ from benchmarks.untangling import (
     seed_set,
     summand_count,
     table,
+    this_code,
 )
 
 
@@ -116,3 +120,16 @@ def test_the_current_episodes_file_holds_the_presets_only_one_row_per_session():
     assert len(keys) == len(set(keys))
     at_limit = Counter((e.system, e.tier) for e in episodes if e.max_minutes == 15.0)
     assert set(at_limit) == {(s, t) for s in ("untangle", "baseline") for t in ("D1", "D2", "D3")} and set(at_limit.values()) == {15}
+
+
+def test_the_report_says_which_commits_its_rows_ran_at():
+    runs = [_episode(seed, "success", 2, 0) for seed in (1, 2, 3)]
+    runs = [dataclasses.replace(runs[0], code="973dfd4"), dataclasses.replace(runs[1], code="973dfd4"), runs[2]]
+    assert _code_note(runs) == " Code the rows ran at: 973dfd4 (2), not recorded (1)."
+
+
+def test_an_episode_records_the_commit_it_ran_at():
+    head = subprocess.run(["git", "-C", str(RESULTS.parents[1]), "rev-parse", "--short", "HEAD"], capture_output=True, text=True)
+    if head.returncode != 0:
+        pytest.skip("not a git checkout")
+    assert this_code().rstrip("+") == head.stdout.strip()
