@@ -53,6 +53,9 @@ def config_from_args(args: argparse.Namespace):
     return load_config(args.config, overrides={"session": session} if session else None)
 
 
+UNTANGLING_TREES = ("untangle", "handloom")  # trees whose success means "untangled"; another tree's means its own job is done
+
+
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     try:
@@ -95,8 +98,9 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_RECORD_FAILED
     except KeyboardInterrupt:  # before the session's record was open: nothing to finish
         return stops.exit_code or 130
+    concluded = "untangled" if config.session.tree in UNTANGLING_TREES else "tree succeeded"
     print(
-        f"\nresult: {summary.result} | untangled: {summary.untangled} | ground truth unknotted: "
+        f"\nresult: {summary.result} | {concluded}: {summary.untangled} | ground truth unknotted: "
         f"{summary.ground_truth_unknotted} | actions: {len(summary.actions)} | robot {summary.robot_seconds / 60:.1f} min "
         f"| wall {summary.wall_seconds:.0f} s\nrecord: {summary.folder}"
     )
