@@ -5,7 +5,7 @@
 The scene is a held-out simulated D1 scene (the renderer and seed set of benchmarks/tracing.py)
 whose cable the learned tracer follows for about its whole 3 m. Each run starts a new Python
 process that imports perception.tracing and traces it: the first call (torch import, checkpoint
-load, compilation) and then warm traces. Three conditions: alone on one core; on that core beside a
+load, the export to ONNX Runtime) and then warm traces. Three conditions: alone on one core; on that core beside a
 pure-Python busy loop (each gets about half the core); unpinned, beside numpy matrix products pinned
 to the other core (the busy 2-core machine of issue 22, where torch would use two threads by
 default). One more warm trace with timers around the tracer's parts says where each millisecond of
