@@ -160,18 +160,22 @@ class EveryAdapterReached(Condition):
         return not unreached, "every adapter reached" if not unreached else f"adapter(s) {list(unreached)} not reached"
 
 
-class InspectEndsAgainstStrands(InspectionJob):
-    """Trace the ends that run into another strand, and keep each trace that reaches an adapter no trace reached.
-
-    Such an end is no free end to the endpoint detector, so its cable was not traced. A trace
-    from it that reaches an adapter already reached, or none, adds nothing (it is recorded, not kept).
-    """
+class InspectionRevision(InspectionJob):
+    """A job that revises the inspection so far (`/inspection`): its work gets the look, the ends, the adapters and the traces."""
 
     reads = (*InspectionJob.reads, INSPECTION)
     writes = (INSPECTION,)
 
     def inputs(self):
         return (*super().inputs(), self.blackboard.get(INSPECTION))
+
+
+class InspectEndsAgainstStrands(InspectionRevision):
+    """Trace the ends that run into another strand, and keep each trace that reaches an adapter no trace reached.
+
+    Such an end is no free end to the endpoint detector, so its cable was not traced. A trace
+    from it that reaches an adapter already reached, or none, adds nothing (it is recorded, not kept).
+    """
 
     def work(self, inputs, cancel: threading.Event):
         observation, _, adapters, results = inputs
@@ -197,16 +201,10 @@ class InspectEndsAgainstStrands(InspectionJob):
         return Status.SUCCESS
 
 
-class RetraceDisputed(InspectionJob):
+class RetraceDisputed(InspectionRevision):
     """Trace again, with the other tracer, each cable whose trace cannot be right: it ended away from every adapter, or
     another trace reached its adapter too. The two tracers fail in different places, so a second opinion often
     settles the dispute; the verdict still judges the result, so a dispute it does not settle fails as before."""
-
-    reads = (*InspectionJob.reads, INSPECTION)
-    writes = (INSPECTION,)
-
-    def inputs(self):
-        return (*super().inputs(), self.blackboard.get(INSPECTION))
 
     def work(self, inputs, cancel: threading.Event):
         observation, _, adapters, results = inputs
