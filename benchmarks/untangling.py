@@ -92,7 +92,7 @@ def run_episode(system: str, tier: str, seed: int, out_dir: str, max_minutes: fl
     config = presets.load(system, overrides={"session": session})
     knots = _scene_knots(config)
     summary = run_session(config, printer=lambda *_: None)
-    return replace(episode_of(system, max_minutes, knots, asdict(summary), this_machine()), code=this_code())
+    return episode_of(system, max_minutes, knots, asdict(summary), this_machine(), this_code())
 
 
 def recovered_episode(folder: Path, machine: str) -> Episode:
@@ -117,7 +117,7 @@ def recovered_episode(folder: Path, machine: str) -> Episode:
     return episode_of(system, config.session.max_minutes, _scene_knots(config), summary, machine)
 
 
-def episode_of(system: str, max_minutes: float, knots: int, summary: dict, machine: str) -> Episode:
+def episode_of(system: str, max_minutes: float, knots: int, summary: dict, machine: str, code: str | None = None) -> Episode:
     """An episode from a session's summary (`app.session.SessionSummary` as a dict)."""
     closures = summary["ground_truth_closures"]
     if summary["untangled"]:
@@ -139,6 +139,7 @@ def episode_of(system: str, max_minutes: float, knots: int, summary: dict, machi
         knots_left=None if closures is None or None in closures else sum(summand_count(name) for name in closures),
         machine=machine,
         session_minutes=summary["session_seconds"] / 60.0 if "session_seconds" in summary else None,
+        code=code,
     )
 
 

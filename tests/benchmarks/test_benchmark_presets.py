@@ -114,8 +114,9 @@ def test_an_episode_runs_its_presets_settings_and_files_its_record_under_the_pre
     monkeypatch.setattr("app.session.run_session", run_session)
     monkeypatch.setattr(untangling, "_scene_knots", lambda config: 1)
     monkeypatch.setattr(untangling, "asdict", lambda summary: summary)
-    monkeypatch.setattr(untangling, "episode_of", lambda system, minutes, knots, summary, machine: (system, minutes))
-    assert untangling.run_episode("baseline", "D3", 2001, str(tmp_path), 15.0) == ("baseline", 15.0)
+    monkeypatch.setattr(untangling, "this_code", lambda: "abc1234")
+    monkeypatch.setattr(untangling, "episode_of", lambda system, minutes, knots, summary, machine, code: (system, minutes, code))
+    assert untangling.run_episode("baseline", "D3", 2001, str(tmp_path), 15.0) == ("baseline", 15.0, "abc1234")
     session = ran["config"].session
     assert (session.tree, ran["config"].perception.tracer) == ("handloom", "analytic")
     assert (session.scene, session.seed, session.max_minutes, session.out_dir) == ("D3", 2001, 15.0, str(tmp_path / "baseline"))
