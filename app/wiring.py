@@ -88,11 +88,11 @@ class CablePerception:
     def inspect(self, observation: Observation, ends_xy, adapters_xy, *, other_tracer: bool = False):
         """Each free end among `ends_xy` traced to the adapters, by the session's tracer or (`other_tracer`) the other one."""
         from perception.inspection import free_ends, inspect_cables
-        from perception.tracing import METHODS
+        from perception.tracing import other_method
 
         perception = self.config.perception
         starts = free_ends(list(ends_xy), list(adapters_xy))
-        method = next(m for m in METHODS if m != perception.tracer) if other_tracer else perception.tracer
+        method = other_method(perception.tracer) if other_tracer else perception.tracer
         return inspect_cables(
             observation.image,
             starts,

@@ -8,7 +8,8 @@ traced from its true free end with every adapter given (`perception.inspection.i
 a scene succeeds when every cable reaches its own adapter. The same image is inspected again the
 way the `inspect` tree does it (free ends as the endpoint detector finds them; with an adapter left
 unreached, the ends against other strands too, keeping a trace that reaches an adapter nothing
-reached; then the disputed traces again with the other tracer) and judged by the tree's rule, to count how often the tree would end a session with success, and how often wrongly.
+reached; then the disputed traces again with the other tracer) and judged by the tree's rule, to
+count how often the tree would end a session with success, and how often wrongly.
 Each scene is appended to a JSONL file as it finishes, so a rerun skips the scenes done;
 benchmarks/results/inspection.md is written from that file.
 """
@@ -43,8 +44,9 @@ from perception.inspection import (  # noqa: E402
     reaching_unreached,
     starts_behind_touching_ends,
     unreached_adapters,
+    with_second_opinions,
 )
-from perception.tracing import METHODS  # noqa: E402
+from perception.tracing import METHODS, other_method  # noqa: E402
 from perception.tracing.evaluation import FAILURES, score_trace  # noqa: E402
 
 RESULTS = Path(__file__).resolve().parent / "results"
@@ -70,9 +72,8 @@ def inspect_scene(cases: list[Case], method: str) -> dict:
         )
     retraced = disputed(detected)
     if retraced:  # the tree's Traces Agree?, else Retrace Disputed Cables With The Other Tracer
-        other = next(m for m in METHODS if m != method)
-        again = inspect_cables(image, [detected[k].start_px for k in retraced], adapters, method=other)
-        detected = tuple(again[retraced.index(k)] if k in retraced else r for k, r in enumerate(detected))
+        again = inspect_cables(image, [detected[k].start_px for k in retraced], adapters, method=other_method(method))
+        detected = with_second_opinions(detected, retraced, again)
     verdict = every_cable_at_an_adapter(detected, len(adapters))
     return {
         "tier": cases[0].tier,

@@ -131,6 +131,14 @@ def disputed(results: Sequence[InspectionResult]) -> tuple[int, ...]:
     return tuple(k for k, r in enumerate(results) if r.adapter_index is None or reached[r.adapter_index] > 1)
 
 
+def with_second_opinions(results: Sequence[InspectionResult], indices: Sequence[int], again: Sequence[InspectionResult]) -> tuple:
+    """`results` with the trace at each of `indices` replaced by its second opinion in `again` (same order)."""
+    replaced = list(results)
+    for index, result in zip(indices, again, strict=True):
+        replaced[index] = result
+    return tuple(replaced)
+
+
 def ended_elsewhere(results: Sequence[InspectionResult]) -> tuple[InspectionResult, ...]:
     """The traces that stopped away from every adapter."""
     return tuple(r for r in results if r.adapter_index is None)

@@ -39,6 +39,7 @@ from perception.inspection import (
     reaching_unreached,
     starts_behind_touching_ends,
     unreached_adapters,
+    with_second_opinions,
 )
 
 ADAPTERS = "/adapters"  # tuple of (x, y) adapter pixels, as the perception service gives them
@@ -209,11 +210,14 @@ class RetraceDisputed(InspectionRevision):
     def work(self, inputs, cancel: threading.Event):
         observation, _, adapters, results = inputs
         indices = disputed(results)
-        again = inspect_charged(self.services, observation, [results[k].start_px for k in indices], adapters, other_tracer=True)
-        replaced = list(results)
-        for index, result in zip(indices, again):
-            replaced[index] = result
-        return tuple(replaced), indices, again, [draw_inspection(observation.image, r, adapters) for r in again]
+        starts = [results[k].start_px for k in indices]
+        again = inspect_charged(self.services, observation, starts, adapters, other_tracer=True) if starts else ()
+        return (
+            with_second_opinions(results, indices, again),
+            indices,
+            again,
+            [draw_inspection(observation.image, r, adapters) for r in again],
+        )
 
     def finish(self, retraced) -> Status:
         results, indices, again, pictures = retraced

@@ -23,6 +23,13 @@ ENDPOINT, EDGE, RETRACE, FINISHED = TraceEnd.ENDPOINT, TraceEnd.EDGE, TraceEnd.R
 METHODS = ("learned", "analytic")
 
 
+def other_method(method: str) -> str:
+    """The tracer that is not `method`: a second opinion, since the two go wrong in different places."""
+    if method not in METHODS:
+        raise TraceInputError(f"unknown tracing method {method!r}: choose one of {', '.join(METHODS)}")
+    return next(m for m in METHODS if m != method)
+
+
 def trace(
     image: np.ndarray,
     start_xy,
@@ -91,5 +98,6 @@ __all__ = [
     "TraceInputError",
     "TraceResult",
     "check_trace_inputs",
+    "other_method",
     "trace",
 ]

@@ -126,3 +126,11 @@ def test_a_good_image_without_cable_near_the_start_is_not_an_input_error(image):
     with pytest.raises(ValueError, match="no cable near the start") as error:
         trace(image, (80.0, 110.0), method="analytic")
     assert not isinstance(error.value, TraceInputError)
+
+
+def test_the_other_tracer_of_each_and_an_unknown_one_named():
+    from perception.tracing import other_method
+
+    assert (other_method("learned"), other_method("analytic")) == ("analytic", "learned")
+    with pytest.raises(TraceInputError, match="unknown tracing method 'spline'"):
+        other_method("spline")
