@@ -102,6 +102,22 @@ class CablePerception:
             max_steps=perception.max_steps,
         )
 
+    def trace_back(self, observation: Observation, ends_xy, adapters_xy, adapter_indices, starts_xy):
+        """Each adapter of `adapter_indices` traced back along its cable by the session's tracer (`perception.inspection.trace_back`)."""
+        from perception.inspection import trace_back
+
+        perception = self.config.perception
+        return trace_back(
+            observation.image,
+            list(ends_xy),
+            list(adapters_xy),
+            list(adapter_indices),
+            list(starts_xy),
+            method=perception.tracer,
+            step_px=perception.step_px,
+            max_steps=perception.max_steps,
+        )
+
 
 def grasp_requirements(robot_config: RobotConfig, workspace: Workspace):
     """What this robot's grippers need of grasp points, in the camera's pixels: distance, room, reach."""

@@ -54,6 +54,10 @@ class PerceptionService(Protocol):
         """A `perception.inspection.InspectionResult` per free end among `ends_xy` (an end at an adapter is not one),
         traced by the session's tracer or, with `other_tracer`, by the other one (a second opinion)."""
 
+    def trace_back(self, observation: Observation, ends_xy, adapters_xy, adapter_indices, starts_xy) -> Sequence[Any]:
+        """A `perception.inspection.BackTrace` per adapter of `adapter_indices` with an end among `ends_xy` at it: its cable
+        traced back from there, stopping at the `starts_xy` already traced and at the other adapters."""
+
 
 class ManipulationService(Protocol):
     """Each call plans, validates and executes the one move it is asked for; it raises `JobFailed` when no plan exists.

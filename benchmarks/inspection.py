@@ -8,7 +8,8 @@ traced from its true free end with every adapter given (`perception.inspection.i
 a scene succeeds when every cable reaches its own adapter. The same image is inspected again the
 way the `inspect` tree does it (free ends as the endpoint detector finds them; with an adapter left
 unreached, the ends against other strands too, keeping a trace that reaches an adapter nothing
-reached; then the disputed traces again with the other tracer) and judged by the tree's rule, to
+reached; then the disputed traces again with the other tracer; then each adapter still not reached
+once traced back, keeping what both ways agree on) and judged by the tree's rule, to
 count how often the tree would end a session with success, and how often wrongly.
 Each scene is appended to a JSONL file as it finishes, so a rerun skips the scenes done;
 benchmarks/results/inspection.md is written from that file.
@@ -37,12 +38,16 @@ from hardware.sim.scenes import SceneRejected  # noqa: E402
 from perception.endpoints import detect_endpoints, detect_touching_ends  # noqa: E402
 from perception.inspection import (  # noqa: E402
     InspectionEnd,
+    adapters_not_reached_once,
+    agreeing_with_back_traces,
     disputed,
+    ends_not_traced,
     every_cable_at_an_adapter,
     free_ends,
     inspect_cables,
     reaching_unreached,
     starts_behind_touching_ends,
+    trace_back,
     unreached_adapters,
     with_second_opinions,
 )
@@ -53,6 +58,7 @@ RESULTS = Path(__file__).resolve().parent / "results"
 SCENES_FILE = RESULTS / "inspection_scenes.jsonl"
 WRONG_ADAPTER = "wrong_adapter"
 ENDINGS = (WRONG_ADAPTER,) + tuple(e.value for e in InspectionEnd if e is not InspectionEnd.ADAPTER)
+DEVELOPMENT_SEED = 1100  # A1-A3 seeds 1100-1109: where the tree's rules were chosen, never reported as its figure
 PAPER = {"A1": "26/30", "A2": "23/30", "A3": "23/30"}  # HANDLOOM on the real robot (80 %); its analytic baseline: 3, 2, 1 /30
 PAPER_ANALYTIC = {"A1": "3/30", "A2": "2/30", "A3": "1/30"}
 
@@ -63,7 +69,8 @@ def inspect_scene(cases: list[Case], method: str) -> dict:
     started = time.perf_counter()
     results = inspect_cables(image, [c.start_xy for c in cases], adapters, method=method)
     cables = [_cable_row(case, result) for case, result in zip(cases, results)]
-    detected = inspect_cables(image, free_ends([e.xy for e in detect_endpoints(image)], adapters), adapters, method=method)
+    ends = [e.xy for e in detect_endpoints(image)]
+    detected = inspect_cables(image, free_ends(ends, adapters), adapters, method=method)
     from_free_ends = len(detected)
     if unreached_adapters(detected, len(adapters)):  # the tree's Every Adapter Reached?
         starts = starts_behind_touching_ends(detect_touching_ends(image), [r.start_px for r in detected])
@@ -74,6 +81,12 @@ def inspect_scene(cases: list[Case], method: str) -> dict:
     if retraced:  # the tree's Traces Agree?, else Retrace Disputed Cables With The Other Tracer
         again = inspect_cables(image, [detected[k].start_px for k in retraced], adapters, method=other_method(method))
         detected = with_second_opinions(detected, retraced, again)
+    before_back_traces = detected
+    missed = adapters_not_reached_once(detected, len(adapters))
+    if missed:  # the tree's Each Adapter Reached Once?, else Trace Back From Adapters Not Reached Once
+        backs = trace_back(image, ends, adapters, missed, [r.start_px for r in detected], method=method)
+        new_ends = ends_not_traced(backs)
+        detected = agreeing_with_back_traces(detected, backs, inspect_cables(image, new_ends, adapters, method=method) if new_ends else ())
     verdict = every_cable_at_an_adapter(detected, len(adapters))
     return {
         "tier": cases[0].tier,
@@ -84,6 +97,8 @@ def inspect_scene(cases: list[Case], method: str) -> dict:
         "detected_free_ends": from_free_ends,
         "from_touching_ends": len(detected) - from_free_ends,
         "second_opinions": len(retraced),
+        "back_traces": len(missed),
+        "settled_both_ways": sum(k >= len(before_back_traces) or r is not before_back_traces[k] for k, r in enumerate(detected)),
         "tree_success": verdict,
         "tree_correct": verdict and all(_cable_at(r.start_px, cases) == r.adapter_index for r in detected),
         "elapsed_s": round(time.perf_counter() - started, 2),
@@ -143,9 +158,10 @@ def scene_table(rows: list[dict], tiers: tuple[str, ...], methods: tuple[str, ..
     head = (
         "| tier | method | scenes: every cable to its own adapter | cables to their own adapter | paper (cables) | "
         + " | ".join(ENDINGS)
-        + " | tree: success (wrong) from detected ends | of those, with ends against strands | ... with a second opinion |"
+        + " | tree: success (wrong) from detected ends | of those, with ends against strands | ... with a second opinion "
+        "| ... settled both ways |"
     )
-    lines = [head, "|" + " --- |" * (8 + len(ENDINGS))]
+    lines = [head, "|" + " --- |" * (9 + len(ENDINGS))]
     for tier in tiers + ("all",):
         for method in methods:
             subset = [r for r in rows if (tier == "all" or r["tier"] == tier) and r["method"] == method]
@@ -157,12 +173,13 @@ def scene_table(rows: list[dict], tiers: tuple[str, ...], methods: tuple[str, ..
             wrong = sum(r["tree_success"] and not r["tree_correct"] for r in subset)
             touching = sum(r["tree_success"] and r.get("from_touching_ends", 0) > 0 for r in subset)
             second = sum(r["tree_success"] and r.get("second_opinions", 0) > 0 for r in subset)
+            both_ways = sum(r["tree_success"] and r.get("settled_both_ways", 0) > 0 for r in subset)
             paper = (PAPER if method == "learned" else PAPER_ANALYTIC).get(tier, "80 %" if method == "learned" else "6/90")
             lines.append(
                 f"| {tier} | {method} | {_rate(sum(r['success'] for r in subset), len(subset))} "
                 f"| {_rate(sum(c['own_adapter'] for c in cables), len(cables))} | {paper} | "
                 + " | ".join(str(endings.get(e, 0)) for e in ENDINGS)
-                + f" | {tree}/{len(subset)} ({wrong}) | {touching} | {second} |"
+                + f" | {tree}/{len(subset)} ({wrong}) | {touching} | {second} | {both_ways} |"
             )
     return "\n".join(lines)
 
@@ -197,7 +214,9 @@ def report(rows: list[dict], tiers: tuple[str, ...], seeds: range, methods: tupl
         "Last columns: the `inspect` tree's verdict on the same image from the free ends the endpoint detector finds, and, "
         "with an adapter left unreached, the ends against other strands (every trace at an adapter, each adapter reached once); "
         "in brackets how many of those successes named a wrong adapter for the cable its start lies on; then how many of "
-        "the successes needed an end against a strand, and how many a second opinion (disputed traces traced again by the other tracer).",
+        "the successes needed an end against a strand, how many a second opinion (disputed traces traced again by the other tracer), "
+        "and how many a cable settled both ways (traced back from an adapter not reached once, to a disputed start, or to a new "
+        "end whose own trace reaches that adapter).",
         "",
         "## By tier",
         "",
@@ -218,20 +237,27 @@ def report(rows: list[dict], tiers: tuple[str, ...], seeds: range, methods: tupl
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--scenes", type=int, default=30, help=f"scenes per tier, seeds from {FIRST_SEED} (30: ~20 min on 2 cores)")
+    parser.add_argument("--scenes", type=int, default=30, help="scenes per tier (30: ~20 min on 2 cores)")
+    parser.add_argument(
+        "--first-seed",
+        type=int,
+        default=FIRST_SEED,
+        help=f"the scenes' first seed: {FIRST_SEED} the reported (held-out) scenes, {DEVELOPMENT_SEED} the development ones rules are chosen on",
+    )
+    parser.add_argument("--results", type=Path, default=RESULTS / "inspection.md", help="the table written")
     parser.add_argument("--tiers", nargs="+", default=list(MULTI_TIERS), choices=MULTI_TIERS)
     parser.add_argument("--methods", nargs="+", default=list(METHODS), choices=METHODS)
     parser.add_argument("--scenes-file", type=Path, default=SCENES_FILE, help="JSONL of finished scenes (a rerun skips them)")
     parser.add_argument("--report-only", action="store_true", help="run no scene: write inspection.md from the scenes file as it is")
     args = parser.parse_args()
     tiers, methods = tuple(t for t in MULTI_TIERS if t in args.tiers), tuple(args.methods)
-    seeds = range(FIRST_SEED, FIRST_SEED + args.scenes)
+    seeds = range(args.first_seed, args.first_seed + args.scenes)
     command = f"`.venv/bin/python benchmarks/inspection.py {' '.join(sys.argv[1:])}`".replace(" `", "`")
     started = time.perf_counter()
     if not args.report_only:
         run(tiers, seeds, methods, load_config(), args.scenes_file)
     text = report(load(args.scenes_file), tiers, seeds, methods, command, time.perf_counter() - started)
-    (RESULTS / "inspection.md").write_text(text)
+    args.results.write_text(text)
     print(text)
 
 

@@ -45,6 +45,18 @@ _ADAPTER_COLOUR = (0, 200, 255)  # BGR amber: every adapter
 _REACHED_COLOUR = (80, 230, 80)  # BGR green: the one the trace reached
 
 
+@dataclass(frozen=True, eq=False)  # compared by identity: the trace is an array
+class BackTrace:
+    """One adapter's cable traced back from the adapter's own end: to a start already traced, or to wherever it stopped."""
+
+    adapter_index: int
+    trace_px: np.ndarray  # (N, 2) (x, y) from the adapter's own end
+    start_index: int | None  # the start (of those given) it came back to
+    at_adapter: bool  # it stopped at an adapter, or never left one: no cable end found
+    steps: int
+    elapsed_s: float
+
+
 class InspectionEnd(enum.Enum):
     """Where one cable's trace ended."""
 
@@ -91,6 +103,82 @@ def inspect_cables(
         raise ValueError("inspection needs the adapters' positions: adapters_px is empty")
     rules = StopRules(step_px=step_px, max_steps=max_steps)
     return tuple(_inspect_one(image, start, adapters, method, rules, model) for start in _points(starts_px, "starts_px"))
+
+
+def trace_back(
+    image: np.ndarray,
+    ends_px: Sequence,
+    adapters_px: Sequence,
+    adapter_indices: Sequence[int],
+    starts_px: Sequence,
+    *,
+    method: str = "learned",
+    step_px: float = STEP_PX,
+    max_steps: int = MAX_STEPS,
+    model=None,
+) -> tuple[BackTrace, ...]:
+    """Trace each adapter of `adapter_indices` back along its cable, from its own end (the detected end in `ends_px` at it).
+
+    The trace stops at the `starts_px` already traced, or where the cable ends. Adapters do not stop
+    it: it looks for a cable end, and one that stops at an adapter found none (`at_adapter`). An
+    adapter with no end detected at it is not traced. A trace run the other way crosses the same
+    crossings from the other side, so where a forward trace took a wrong strand the back trace often
+    does not.
+    """
+    adapters, ends, starts = _points(adapters_px, "adapters_px"), _points(ends_px, "ends_px"), _points(starts_px, "starts_px")
+    rules = StopRules(step_px=step_px, max_steps=max_steps)
+    traces = []
+    for index in adapter_indices:
+        own = _nearest(ends, adapters[index], ADAPTER_OWN_END_PX)
+        if own is None:
+            continue
+        traced = trace(image, ends[own], method=method, endpoints=starts, rules=rules, model=model)
+        last = traced.points[-1]
+        traces.append(
+            BackTrace(
+                adapter_index=int(index),
+                trace_px=traced.points,
+                start_index=_nearest(starts, last, SAME_END_PX),
+                at_adapter=_nearest(adapters, last, ADAPTER_OWN_END_PX) is not None,
+                steps=traced.steps,
+                elapsed_s=traced.elapsed_s,
+            )
+        )
+    return tuple(traces)
+
+
+def ends_not_traced(backs: Sequence[BackTrace]) -> tuple[tuple[float, float], ...]:
+    """Where the back traces that came to no traced start and no adapter stopped: cable ends the first traces missed."""
+    return tuple((float(b.trace_px[-1][0]), float(b.trace_px[-1][1])) for b in _to_new_ends(backs))
+
+
+def agreeing_with_back_traces(
+    results: Sequence[InspectionResult], backs: Sequence[BackTrace], forwards: Sequence[InspectionResult]
+) -> tuple:
+    """`results` settled by the back traces where both ways agree.
+
+    A disputed trace (`disputed`) whose start one back trace, and only one, came to takes that
+    back trace's adapter. A forward trace from a new end (`forwards`, one per `ends_not_traced`)
+    that reaches the adapter its back trace came from is that cable, added. Anything else (a back
+    trace to an undisputed start, two to one start, a forward trace elsewhere) changes nothing.
+    """
+    claims = Counter(b.start_index for b in backs if b.start_index is not None)
+    contested = set(disputed(results))
+    revised = list(results)
+    for back in backs:
+        k = back.start_index
+        if k is not None and k in contested and claims[k] == 1:
+            first = results[k]
+            revised[k] = InspectionResult(
+                first.start_px,
+                back.adapter_index,
+                InspectionEnd.ADAPTER,
+                back.trace_px[::-1].copy(),
+                first.steps + back.steps,
+                first.elapsed_s + back.elapsed_s,
+            )
+    added = tuple(f for b, f in zip(_to_new_ends(backs), forwards, strict=True) if f.adapter_index == b.adapter_index)
+    return tuple(revised) + added
 
 
 def free_ends(ends_px: Sequence, adapters_px: Sequence, *, own_end_px: float = ADAPTER_OWN_END_PX) -> tuple[tuple[float, float], ...]:
@@ -211,6 +299,18 @@ def _cable_goes_on(score: np.ndarray, points: np.ndarray, adapter_px: np.ndarray
     along = np.linspace(*_BEYOND_PX, 9)
     xy = adapter_px + along[None, :, None] * np.stack([np.cos(angles), np.sin(angles)], -1)[:, None, :]
     return bool(sample(score, xy).min(axis=1).max() >= AHEAD_MIN_SCORE)
+
+
+def _to_new_ends(backs: Sequence[BackTrace]) -> list[BackTrace]:
+    return [b for b in backs if b.start_index is None and not b.at_adapter]
+
+
+def _nearest(points: np.ndarray, xy, within_px: float) -> int | None:
+    """Index of the point of `points` nearest `xy`, if it lies within `within_px`."""
+    if len(points) == 0:
+        return None
+    distance = np.linalg.norm(points - np.asarray(xy, float), axis=1)
+    return int(np.argmin(distance)) if distance.min() <= within_px else None
 
 
 def _points(xy, name: str) -> np.ndarray:

@@ -79,6 +79,7 @@ from behaviours.trees.inspect import (
     ReportIncomplete,
     ReportInspection,
     RetraceDisputed,
+    TraceBack,
     TracesAgree,
 )
 from behaviours.trees.tie_knot import FindTargetCable, MapAction, MatchesDemonstration, PickAndPlace, ReplayDemonstration, TraceTargetCable
@@ -174,6 +175,7 @@ OUR_NODES: dict[str, NodeType] = {
     "InspectEndsAgainstStrands": NodeType(InspectEndsAgainstStrands, "Action"),
     "TracesAgree": NodeType(TracesAgree, "Condition"),
     "RetraceDisputed": NodeType(RetraceDisputed, "Action"),
+    "TraceBack": NodeType(TraceBack, "Action"),
     "ReportInspection": NodeType(ReportInspection, "Action"),
     "EveryTraceAtAnAdapter": NodeType(EveryTraceAtAnAdapter, "Condition"),
     "EachAdapterReachedOnce": NodeType(EachAdapterReachedOnce, "Condition"),

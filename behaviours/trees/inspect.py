@@ -3,6 +3,7 @@
     Capture -> Find Adapters -> Detect Endpoints -> Inspect Cables
       -> Every Adapter Traced To: Every Adapter Reached?, else Inspect Ends Against Strands
       -> Traces Agree: Traces Agree?, else Retrace Disputed Cables With The Other Tracer
+      -> Every Adapter Reached Once: Each Adapter Reached Once?, else Trace Back From Adapters Not Reached Once
       -> Report Inspection
       -> Inspection Verdict: Every Trace At An Adapter? and Each Adapter Reached Once?, else the
          session fails naming the cables that ended elsewhere and the adapters not reached once.
@@ -12,7 +13,10 @@ not a start). A cable whose end lies against another strand has no free end the 
 an adapter no trace reached has the ends against strands traced too, and a trace that reaches an
 adapter nothing reached is that cable. A trace that ended elsewhere, or that shares its adapter
 with another, is traced once more by the other tracer (the learned and the analytic tracer go wrong
-in different places). What then still ends elsewhere is reported by where it ended, never matched
+in different places). An adapter still not reached exactly once has its cable traced back from the
+adapter's own end; where that back trace comes to a disputed start, or to an end no trace started
+from whose forward trace reaches the same adapter, both ways agree and the cable is settled. What
+then still ends elsewhere is reported by where it ended, never matched
 to an adapter, and two traces still at one adapter mean one of them is wrong, so neither passes as
 success.
 """
@@ -33,9 +37,11 @@ from behaviours.perception_actions import Capture, DetectEndpoints, timed_comput
 from config import AppConfig
 from perception.inspection import (
     adapters_not_reached_once,
+    agreeing_with_back_traces,
     disputed,
     draw_inspection,
     ended_elsewhere,
+    ends_not_traced,
     reaching_unreached,
     starts_behind_touching_ends,
     unreached_adapters,
@@ -91,6 +97,11 @@ def create_inspect_tree(config: AppConfig) -> py_trees.behaviour.Behaviour:
                 "Traces Agree",
                 memory=True,
                 children=[TracesAgree("Traces Agree?"), RetraceDisputed("Retrace Disputed Cables With The Other Tracer")],
+            ),
+            Selector(
+                "Every Adapter Reached Once",
+                memory=True,
+                children=[EachAdapterReachedOnce("Each Adapter Reached Once?"), TraceBack("Trace Back From Adapters Not Reached Once")],
             ),
             ReportInspection("Report Inspection"),
             verdict,
@@ -237,21 +248,67 @@ class RetraceDisputed(InspectionRevision):
         return Status.SUCCESS
 
 
+class TraceBack(InspectionRevision):
+    """Trace the cable of each adapter not reached exactly once back from the adapter, and keep what both ways agree on.
+
+    A back trace crosses the crossings from the other side, so where a forward trace took the
+    wrong strand, or the cable's free end was never found, it often gets there. Only agreement
+    counts (`perception.inspection.agreeing_with_back_traces`): a back trace to a disputed start, or
+    to a new end whose forward trace reaches the same adapter.
+    """
+
+    def work(self, inputs, cancel: threading.Event):
+        observation, ends, adapters, results = inputs
+        missed = adapters_not_reached_once(results, len(adapters))
+        backs = timed_compute(
+            self.services,
+            "estimate",
+            lambda: tuple(self.services.perception.trace_back(observation, ends, adapters, missed, [r.start_px for r in results])),
+            trace_steps=lambda traced: sum(b.steps for b in traced),
+        )
+        new_ends = ends_not_traced(backs)
+        forwards = inspect_charged(self.services, observation, new_ends, adapters) if new_ends else ()
+        revised = agreeing_with_back_traces(results, backs, forwards)
+        changed = [k for k, r in enumerate(revised) if k >= len(results) or r is not results[k]]
+        return revised, backs, changed, {k: draw_inspection(observation.image, revised[k], adapters) for k in changed}
+
+    def finish(self, traced) -> Status:
+        revised, backs, changed, pictures = traced
+        for back in backs:
+            self.services.record.event(
+                "back_trace",
+                adapter_index=back.adapter_index,
+                start_index=back.start_index,
+                at_adapter=back.at_adapter,
+                end_px=[float(v) for v in back.trace_px[-1]],
+                trace_points=len(back.trace_px),
+            )
+        for index in changed:
+            name = f"overlays/inspection_{index:02d}_both_ways.png"
+            self.services.record.save_picture(name, pictures[index])
+            self.services.record.event("inspection_trace", cable=index, **_trace_fields(revised[index]), picture=name)
+        self.blackboard.set(INSPECTION, revised)
+        settled = ", ".join(_describe(k, revised[k]) for k in changed) or "none settled"
+        self.feedback_message = f"{len(backs)} adapter(s) traced back: {settled}"
+        return Status.SUCCESS
+
+
 def _record_traces(services, results, pictures, first_index: int) -> None:
     """Each cable's trace picture and event, numbered on from `first_index`."""
     for index, (result, picture) in enumerate(zip(results, pictures), start=first_index):
         name = f"overlays/inspection_{index:02d}.png"
         services.record.save_picture(name, picture)
-        services.record.event(
-            "inspection_trace",
-            cable=index,
-            start_px=list(result.start_px),
-            adapter_index=result.adapter_index,
-            ended_by=result.ended_by.value,
-            passed_adapters=list(result.passed_adapters),
-            trace_points=len(result.trace_px),
-            picture=name,
-        )
+        services.record.event("inspection_trace", cable=index, **_trace_fields(result), picture=name)
+
+
+def _trace_fields(result) -> dict:
+    return {
+        "start_px": list(result.start_px),
+        "adapter_index": result.adapter_index,
+        "ended_by": result.ended_by.value,
+        "passed_adapters": list(result.passed_adapters),
+        "trace_points": len(result.trace_px),
+    }
 
 
 class ReportInspection(py_trees.behaviour.Behaviour):

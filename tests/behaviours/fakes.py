@@ -121,6 +121,12 @@ class ScriptedPerception:
         self.inspected.append((list(ends_xy), list(adapters_xy)))
         return self.inspections.pop(0) if len(self.inspections) > 1 else self.inspections[0]
 
+    back_traces: list = field(default_factory=list)  # what each trace_back() returns: BackTraces; none: no adapter has an end
+
+    def trace_back(self, observation, ends_xy, adapters_xy, adapter_indices, starts_xy):
+        self.inspected.append((list(adapter_indices), list(starts_xy), "back"))
+        return self.back_traces.pop(0) if self.back_traces else ()
+
 
 class RecordingManipulation:
     """Records each call; `refuse` names the moves for which no plan is found (they raise, as the planner's refusal does)."""

@@ -11,7 +11,7 @@ from behaviours.trees import create_tree
 from behaviours.trees.inspect import INSPECTION
 from config import load_config
 from perception.endpoints import TouchingEnd
-from perception.inspection import TOUCHING_START_PX, InspectionEnd, InspectionResult
+from perception.inspection import TOUCHING_START_PX, BackTrace, InspectionEnd, InspectionResult
 
 ADAPTERS = [(600.0, 100.0), (60.0, 240.0), (680.0, 340.0)]
 ENDS = [(460.0, 550.0), (450.0, 260.0), (640.0, 590.0), (605.0, 112.0)]  # the last is adapter 0's own end
@@ -19,6 +19,10 @@ ENDS = [(460.0, 550.0), (450.0, 260.0), (640.0, 590.0), (605.0, 112.0)]  # the l
 
 def result(start, adapter=None, ended_by=InspectionEnd.ADAPTER):
     return InspectionResult(start, adapter, ended_by if adapter is None else InspectionEnd.ADAPTER, np.array([start, (5.0, 5.0)]), 20, 0.1)
+
+
+def back(adapter, to_px, start_index=None, at_adapter=False):
+    return BackTrace(adapter, np.array([ADAPTERS[adapter], to_px]), start_index, at_adapter, 30, 0.1)
 
 
 def run(services):
@@ -134,3 +138,46 @@ def test_a_second_opinion_that_does_not_settle_the_dispute_fails_naming_what_it_
     status, board = run(services)
     assert status == Status.FAILURE
     assert "adapter 1 reached by 2 traces" in board.get(keys.FAILURE).message
+
+
+def test_an_adapter_left_unreached_is_traced_back_and_a_new_end_whose_trace_reaches_it_is_its_cable(make_services):
+    free = ENDS[:2] + ENDS[3:]  # the detector misses (640, 590), and no end against a strand explains it
+    first, forward = (result(ENDS[0], 2), result(ENDS[1], 0)), (result(ENDS[2], 1),)
+    perception = ScriptedPerception(
+        endpoints=[free], adapter_positions=ADAPTERS, inspections=[first, forward], back_traces=[(back(1, ENDS[2]),)]
+    )
+    services = make_services(perception)
+    status, board = run(services)
+    assert status == Status.SUCCESS
+    assert perception.inspected[1:] == [([1], [ENDS[0], ENDS[1]], "back"), ([ENDS[2]], ADAPTERS)]
+    assert [r.adapter_index for r in board.get(INSPECTION)] == [2, 0, 1]
+    assert events(services, "back_trace") == [
+        {"adapter_index": 1, "start_index": None, "at_adapter": False, "end_px": list(ENDS[2]), "trace_points": 2}
+    ]
+    assert events(services, "picture")[-1]["name"] == "overlays/inspection_02_both_ways.png"
+
+
+def test_two_traces_at_one_adapter_are_settled_by_back_traces_that_each_come_to_one_of_them(make_services):
+    traced = (result(ENDS[0], 2), result(ENDS[1], 2), result(ENDS[2], 1))  # the other tracer agrees: still disputed
+    backs = (back(0, ENDS[1], start_index=1), back(2, ENDS[0], start_index=0))
+    perception = ScriptedPerception(endpoints=[ENDS], adapter_positions=ADAPTERS, inspections=[traced], back_traces=[backs])
+    services = make_services(perception)
+    status, board = run(services)
+    assert status == Status.SUCCESS
+    assert perception.inspected[-1] == ([0, 2], [ENDS[0], ENDS[1], ENDS[2]], "back")  # the unreached and the twice-reached
+    assert [r.adapter_index for r in board.get(INSPECTION)] == [2, 0, 1]
+    assert board.get(INSPECTION)[1].trace_px[0].tolist() == list(ENDS[1])  # the back trace, run from the cable's end
+
+
+def test_back_traces_that_do_not_agree_with_a_forward_trace_settle_nothing(make_services):
+    free = ENDS[:2] + ENDS[3:]
+    first = (result(ENDS[0], 2), result(ENDS[1], 0))
+    backs = (back(1, ENDS[1], start_index=1), back(1, (300.0, 300.0)))  # to an undisputed start; to an end whose trace goes elsewhere
+    perception = ScriptedPerception(
+        endpoints=[free], adapter_positions=ADAPTERS, inspections=[first, (result((300.0, 300.0), 0),)], back_traces=[backs]
+    )
+    services = make_services(perception)
+    status, board = run(services)
+    assert status == Status.FAILURE
+    assert [r.adapter_index for r in board.get(INSPECTION)] == [2, 0]
+    assert "adapter 1 reached by 0 traces" in board.get(keys.FAILURE).message

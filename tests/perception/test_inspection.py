@@ -13,11 +13,13 @@ from perception.inspection import (
     InspectionResult,
     adapters_not_reached_once,
     draw_inspection,
+    ends_not_traced,
     every_cable_at_an_adapter,
     free_ends,
     inspect_cables,
     reaching_unreached,
     starts_behind_touching_ends,
+    trace_back,
 )
 
 SHAPE_HW = (480, 640)
@@ -117,3 +119,20 @@ def test_ends_against_strands_already_traced_are_skipped_and_only_unreached_adap
         for adapter in (0, 1, 1, None)
     )
     assert reaching_unreached(traced, [again, new, twice, lost]) == (new,)
+
+
+def test_an_adapters_cable_traced_back_runs_across_another_adapter_to_its_free_end(crossing_an_adapter):
+    """Cable 1 crosses cable 0's adapter on its way: traced back from its own adapter it goes on to its free end."""
+    image, adapters, starts = crossing_an_adapter
+    ends = [e.xy for e in detect_endpoints(image)]
+    (untraced,) = trace_back(image, ends, adapters, [1], [starts[0]])
+    assert (untraced.adapter_index, untraced.start_index, untraced.at_adapter) == (1, None, False)
+    (end,) = ends_not_traced([untraced])
+    assert np.linalg.norm(np.subtract(end, starts[1])) < 15
+    (traced,) = trace_back(image, ends, adapters, [1], starts)
+    assert traced.start_index == 1 and ends_not_traced([traced]) == ()
+
+
+def test_an_adapter_without_a_detected_end_at_it_is_not_traced_back(crossing_an_adapter):
+    image, adapters, starts = crossing_an_adapter
+    assert trace_back(image, [starts[0]], adapters, [0, 1], starts) == ()

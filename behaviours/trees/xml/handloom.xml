@@ -132,6 +132,7 @@
     <Action ID="InspectEndsAgainstStrands" />
     <Condition ID="TracesAgree" />
     <Action ID="RetraceDisputed" />
+    <Action ID="TraceBack" />
     <Action ID="ReportInspection" />
     <Condition ID="EveryTraceAtAnAdapter" />
     <Condition ID="EachAdapterReachedOnce" />

@@ -15,6 +15,10 @@
         <TracesAgree name="Traces Agree?"/>
         <RetraceDisputed name="Retrace Disputed Cables With The Other Tracer"/>
       </Fallback>
+      <Fallback name="Every Adapter Reached Once">
+        <EachAdapterReachedOnce name="Each Adapter Reached Once?"/>
+        <TraceBack name="Trace Back From Adapters Not Reached Once"/>
+      </Fallback>
       <ReportInspection name="Report Inspection"/>
       <Fallback name="Inspection Verdict">
         <Sequence name="Every Cable At An Adapter">
@@ -86,6 +90,7 @@
     <Action ID="InspectEndsAgainstStrands" />
     <Condition ID="TracesAgree" />
     <Action ID="RetraceDisputed" />
+    <Action ID="TraceBack" />
     <Action ID="ReportInspection" />
     <Condition ID="EveryTraceAtAnAdapter" />
     <Condition ID="EachAdapterReachedOnce" />

@@ -94,6 +94,7 @@
     <Action ID="InspectEndsAgainstStrands" />
     <Condition ID="TracesAgree" />
     <Action ID="RetraceDisputed" />
+    <Action ID="TraceBack" />
     <Action ID="ReportInspection" />
     <Condition ID="EveryTraceAtAnAdapter" />
     <Condition ID="EachAdapterReachedOnce" />

@@ -203,6 +203,7 @@
     <Action ID="InspectEndsAgainstStrands" />
     <Condition ID="TracesAgree" />
     <Action ID="RetraceDisputed" />
+    <Action ID="TraceBack" />
     <Action ID="ReportInspection" />
     <Condition ID="EveryTraceAtAnAdapter" />
     <Condition ID="EachAdapterReachedOnce" />
