@@ -164,13 +164,18 @@ def _scene_knots(config) -> int:
     return sum(summand_count(name) for name in generate_valid_scene(config.session.scene, config.session.seed, config).expected)
 
 
-def this_code() -> str | None:
-    """The commit of the code running now ("+" where tracked files differ from it); None outside a git checkout."""
-    root = Path(__file__).resolve().parents[1]
+def this_code(root: Path = RESULTS.parents[1]) -> str | None:
+    """The commit of the code running now ("+" where tracked files differ from it); None outside a git checkout.
+
+    The results folder is not code: a sweep appends to its episode file there as it runs.
+    """
     try:
         commit = subprocess.run(["git", "-C", str(root), "rev-parse", "--short", "HEAD"], capture_output=True, text=True, check=True)
         changes = subprocess.run(
-            ["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no"], capture_output=True, text=True, check=True
+            ["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no", "--", ".", ":(exclude)benchmarks/results"],
+            capture_output=True,
+            text=True,
+            check=True,
         )
     except (OSError, subprocess.CalledProcessError):
         return None

@@ -133,3 +133,19 @@ def test_an_episode_records_the_commit_it_ran_at():
     if head.returncode != 0:
         pytest.skip("not a git checkout")
     assert this_code().rstrip("+") == head.stdout.strip()
+
+
+def test_an_episode_appended_to_the_results_is_no_change_of_code_but_an_edited_module_is(tmp_path):
+    def git(*args):
+        subprocess.run(["git", "-C", str(tmp_path), *args], check=True, capture_output=True)
+
+    (tmp_path / "benchmarks" / "results").mkdir(parents=True)
+    (tmp_path / "benchmarks" / "results" / "episodes.jsonl").write_text("{}\n")
+    (tmp_path / "module.py").write_text("x = 1\n")
+    git("init", "-q")
+    git("add", ".")
+    git("-c", "user.name=t", "-c", "user.email=t@t", "commit", "-qm", "start")
+    (tmp_path / "benchmarks" / "results" / "episodes.jsonl").write_text("{}\n{}\n")
+    assert not this_code(tmp_path).endswith("+")
+    (tmp_path / "module.py").write_text("x = 2\n")
+    assert this_code(tmp_path).endswith("+")
