@@ -35,6 +35,9 @@ class Backend:
     close: Callable[[], None]
     faults: Any = None  # hardware.sim.faults.FaultLog where faults are injected (config `faults:`), for the session record
     adapters_px: Callable[[], tuple[tuple[float, float], ...]] = tuple  # the adapters' (x, y) now, where the workcell knows them
+    longest_cable_m: float | None = (
+        None  # the longest cable the workcell holds, where it is known (sim: its world's; the cell: cable.length_m)
+    )
 
 
 def make_backend(config: AppConfig, printer=print) -> Backend:
@@ -74,10 +77,11 @@ def backend_from_sim(sim, faults: FaultsConfig | None = None, seed: int = 0) -> 
         return KnotTruth(tuple(cable.knot_name for cable in truth.cables), not any(cable.knotted for cable in truth.cables))
 
     adapters = _adapter_positions(sim.world, sim.workspace)
+    longest = max(sim.world.cable_length_m(index) for index in range(sim.world.cable_count))
     if faults is None or not any_faults(faults):
-        return Backend(sim.camera, sim.robot, sim.workspace, knot_truth, sim.robot.close, adapters_px=adapters)
+        return Backend(sim.camera, sim.robot, sim.workspace, knot_truth, sim.robot.close, adapters_px=adapters, longest_cable_m=longest)
     camera, robot, log = with_faults(sim.camera, sim.robot, sim.world, faults, seed)
-    return Backend(camera, robot, sim.workspace, knot_truth, robot.close, faults=log, adapters_px=adapters)
+    return Backend(camera, robot, sim.workspace, knot_truth, robot.close, faults=log, adapters_px=adapters, longest_cable_m=longest)
 
 
 def _adapter_positions(world, workspace: Workspace) -> Callable[[], tuple[tuple[float, float], ...]]:
@@ -105,7 +109,15 @@ def _yumi_backend(config: AppConfig) -> Backend:
         yumi = make_yumi_backend(config)
     except YumiUnavailable as error:
         raise SessionSetupError(str(error)) from None
-    return Backend(yumi.camera, yumi.robot, yumi.workspace, lambda: None, yumi.close, adapters_px=_fixed_adapters(config, yumi.workspace))
+    return Backend(
+        yumi.camera,
+        yumi.robot,
+        yumi.workspace,
+        lambda: None,
+        yumi.close,
+        adapters_px=_fixed_adapters(config, yumi.workspace),
+        longest_cable_m=config.cable.length_m,
+    )
 
 
 def _fixed_adapters(config: AppConfig, workspace: Workspace) -> Callable[[], tuple[tuple[float, float], ...]]:

@@ -31,7 +31,9 @@ def make_services(config: AppConfig, backend: Backend, record) -> Services:
     return Services(
         camera=backend.camera,
         robot=backend.robot,
-        perception=CablePerception(config, backend.workspace, requirements, adapters_px=backend.adapters_px),
+        perception=CablePerception(
+            config, backend.workspace, requirements, adapters_px=backend.adapters_px, longest_cable_m=backend.longest_cable_m
+        ),
         manipulation=CableManipulation(config, backend, rng, requirements, clock),
         record=record,
         clock=clock,
@@ -42,10 +44,19 @@ def make_services(config: AppConfig, backend: Backend, record) -> Services:
 class CablePerception:
     """The perception pipeline as the behaviours call it, with this session's settings and robot."""
 
-    def __init__(self, config: AppConfig, workspace: Workspace, requirements, adapters_px: Callable[[], tuple] = lambda: ()):
+    def __init__(
+        self,
+        config: AppConfig,
+        workspace: Workspace,
+        requirements,
+        adapters_px: Callable[[], tuple] = lambda: (),
+        longest_cable_m: float | None = None,
+    ):
         self.config, self.workspace, self.requirements = config, workspace, requirements
         self.cable_length_px = config.cable.length_m * workspace.px_per_m
         self.adapters_px = adapters_px  # the adapters' (x, y) now, as the backend knows them (`Backend.adapters_px`)
+        # where a back trace of an inspection must have come to its cable's end (`Backend.longest_cable_m`)
+        self.longest_cable_px = None if longest_cable_m is None else longest_cable_m * workspace.px_per_m
 
     def detect_endpoints(self, observation: Observation):
         from perception.endpoints import detect_endpoints
@@ -116,6 +127,7 @@ class CablePerception:
             method=perception.tracer,
             step_px=perception.step_px,
             max_steps=perception.max_steps,
+            cable_length_px=self.longest_cable_px,
         )
 
 

@@ -84,7 +84,8 @@ def inspect_scene(cases: list[Case], method: str) -> dict:
     before_back_traces = detected
     missed = adapters_not_reached_once(detected, len(adapters))
     if missed:  # the tree's Each Adapter Reached Once?, else Trace Back From Adapters Not Reached Once
-        backs = trace_back(image, ends, adapters, missed, [r.start_px for r in detected], method=method)
+        starts = [r.start_px for r in detected]
+        backs = trace_back(image, ends, adapters, missed, starts, method=method, cable_length_px=cases[0].longest_cable_px)
         new_ends = ends_not_traced(backs)
         detected = agreeing_with_back_traces(detected, backs, inspect_cables(image, new_ends, adapters, method=method) if new_ends else ())
     verdict = every_cable_at_an_adapter(detected, len(adapters))

@@ -70,6 +70,7 @@ class Case:
     tolerance_px: float
     crossings: int  # crossings the traced cable takes part in
     edge_margin_px: float
+    longest_cable_px: float  # the scene's longest cable, as the workcell knows it (`Backend.longest_cable_m`)
 
     @property
     def score_kwargs(self) -> dict:
@@ -113,7 +114,16 @@ def scene_cases(tier: str, seed: int, variation: str | None = None, config: AppC
     radius_px = config.cable.radius_m * workspace.px_per_m
     edge = StopRules().edge_buffer_x_px
     lines = [c.dense_centreline_px for c in truth.cables]
-    common = dict(tier=tier, seed=seed, variation=variation, image=image, tolerance_px=radius_px + TOLERANCE_MARGIN_PX, edge_margin_px=edge)
+    longest_px = max(valid.world.cable_length_m(k) for k in range(valid.world.cable_count)) * workspace.px_per_m
+    common = dict(
+        tier=tier,
+        seed=seed,
+        variation=variation,
+        image=image,
+        tolerance_px=radius_px + TOLERANCE_MARGIN_PX,
+        edge_margin_px=edge,
+        longest_cable_px=longest_px,
+    )
     if tier not in MULTI_TIERS:
         cable = truth.cables[0]
         visible = cable.visible[[0, -1]]

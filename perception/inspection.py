@@ -40,6 +40,10 @@ _BEYOND_HALF_ANGLE_DEG = 20.0
 # 1100-1109) 8, 15 and 25 px reached the same adapters, 0 px two wrong ones.
 TOUCHING_START_PX = 15.0
 SAME_END_PX = 20.0  # an end against a strand this close to a start already traced is that start's cable end
+# A trace runs a little longer than the cable it follows (it stops within a radius of the end, and
+# bends where the cable does not): back traces that came to their own cable's start on development
+# scenes (A1-A3 1107, 1112, 1116, 1128) measured 0.99-1.03 of the cable's length.
+TRACED_LENGTH_ERROR = 0.05
 _HEADING_POINTS = 3  # the heading is taken over the last few steps, steadier than the last one
 _ADAPTER_COLOUR = (0, 200, 255)  # BGR amber: every adapter
 _REACHED_COLOUR = (80, 230, 80)  # BGR green: the one the trace reached
@@ -116,6 +120,7 @@ def trace_back(
     step_px: float = STEP_PX,
     max_steps: int = MAX_STEPS,
     model=None,
+    cable_length_px: float | None = None,
 ) -> tuple[BackTrace, ...]:
     """Trace each adapter of `adapter_indices` back along its cable, from its own end (the detected end in `ends_px` at it).
 
@@ -123,8 +128,13 @@ def trace_back(
     it: it looks for a cable end, and one that stops at an adapter found none (`at_adapter`). An
     adapter with no end detected at it is not traced. A trace run the other way crosses the same
     crossings from the other side, so where a forward trace took a wrong strand the back trace often
-    does not.
+    does not. With `cable_length_px` (the longest cable the workcell holds), a back trace longer than
+    that is cut there: it ran past its cable's end, which lies on another strand with no gap to stop
+    at, and went on along that strand. One that came to a start is kept whole if it is longer only
+    by the tracer's own length error (TRACED_LENGTH_ERROR).
     """
+    if cable_length_px is not None and not cable_length_px > 0:
+        raise ValueError(f"cable_length_px must be positive or None, got {cable_length_px}")
     adapters, ends, starts = _points(adapters_px, "adapters_px"), _points(ends_px, "ends_px"), _points(starts_px, "starts_px")
     rules = StopRules(step_px=step_px, max_steps=max_steps)
     traces = []
@@ -133,11 +143,12 @@ def trace_back(
         if own is None:
             continue
         traced = trace(image, ends[own], method=method, endpoints=starts, rules=rules, model=model)
-        last = traced.points[-1]
+        points = traced.points if cable_length_px is None else _within_length(traced.points, starts, cable_length_px)
+        last = points[-1]
         traces.append(
             BackTrace(
                 adapter_index=int(index),
-                trace_px=traced.points,
+                trace_px=points,
                 start_index=_nearest(starts, last, SAME_END_PX),
                 at_adapter=_nearest(adapters, last, ADAPTER_OWN_END_PX) is not None,
                 steps=traced.steps,
@@ -299,6 +310,17 @@ def _cable_goes_on(score: np.ndarray, points: np.ndarray, adapter_px: np.ndarray
     along = np.linspace(*_BEYOND_PX, 9)
     xy = adapter_px + along[None, :, None] * np.stack([np.cos(angles), np.sin(angles)], -1)[:, None, :]
     return bool(sample(score, xy).min(axis=1).max() >= AHEAD_MIN_SCORE)
+
+
+def _within_length(points: np.ndarray, starts: np.ndarray, length_px: float) -> np.ndarray:
+    """A back trace no longer than its cable: cut at `length_px`, unless it came to a start within the tracer's length error."""
+    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))])
+    at_start = _nearest(starts, points[-1], SAME_END_PX) is not None
+    if arc[-1] <= length_px or (at_start and arc[-1] <= (1.0 + TRACED_LENGTH_ERROR) * length_px):
+        return points
+    inside = int(np.searchsorted(arc, length_px, side="right"))
+    end = [np.interp(length_px, arc, points[:, k]) for k in (0, 1)]
+    return np.vstack([points[:inside], end])
 
 
 def _to_new_ends(backs: Sequence[BackTrace]) -> list[BackTrace]:

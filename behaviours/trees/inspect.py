@@ -252,7 +252,8 @@ class TraceBack(InspectionRevision):
     """Trace the cable of each adapter not reached exactly once back from the adapter, and keep what both ways agree on.
 
     A back trace crosses the crossings from the other side, so where a forward trace took the
-    wrong strand, or the cable's free end was never found, it often gets there. Only agreement
+    wrong strand, or the cable's free end was never found, it often gets there; one longer than the
+    workcell's longest cable ran past an end lying on another strand, and is cut there. Only agreement
     counts (`perception.inspection.agreeing_with_back_traces`): a back trace to a disputed start, or
     to a new end whose forward trace reaches the same adapter.
     """

@@ -743,3 +743,28 @@ def test_yumi_adapters_m_are_what_the_real_cells_inspection_traces_to():
     one, two = adapters([[0.3, -0.2]]), adapters([[0.3, -0.2], [-0.1, 0.05]])
     np.testing.assert_allclose(one, workspace.table_to_pixel(np.array([[0.3, -0.2, 0.0]])))
     assert len(two) == 2 and two[0] == one[0] and two[1] != one[0]
+
+
+def test_the_workcells_longest_cable_is_where_an_inspections_back_trace_is_cut():
+    """The simulated cell's comes from its world, whatever `cable.length_m` says; the real cell's is `cable.length_m`."""
+    from app.backends import backend_from_sim
+    from app.wiring import make_services
+
+    config = config_with({"cable": {"length_m": 2.0}})
+    world = straight_world(config, x=(-0.3, 0.3))
+    backend = backend_from_sim(make_sim_backend(config, world))
+    assert backend.longest_cable_m == pytest.approx(world.cable_length_m(0)) == pytest.approx(0.6)
+    perception = make_services(config, backend, record=None).perception
+    assert perception.longest_cable_px == pytest.approx(0.6 * Workspace.from_config(config).px_per_m)
+
+
+def test_the_real_cells_longest_cable_is_cable_length_m(monkeypatch):
+    import types
+
+    import hardware.yumi
+    from app.backends import _yumi_backend
+
+    config = config_with({"cable": {"length_m": 2.4}})
+    cell = types.SimpleNamespace(camera=None, robot=None, workspace=Workspace.from_config(config), close=lambda: None)
+    monkeypatch.setattr(hardware.yumi, "make_yumi_backend", lambda config: cell)
+    assert _yumi_backend(config).longest_cable_m == 2.4

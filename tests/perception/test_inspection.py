@@ -136,3 +136,30 @@ def test_an_adapters_cable_traced_back_runs_across_another_adapter_to_its_free_e
 def test_an_adapter_without_a_detected_end_at_it_is_not_traced_back(crossing_an_adapter):
     image, adapters, starts = crossing_an_adapter
     assert trace_back(image, [starts[0]], adapters, [0, 1], starts) == ()
+
+
+def test_a_back_trace_that_runs_past_its_cables_end_onto_another_strand_is_cut_at_the_cables_length():
+    """Cable 1's end lies on top of cable 0: the back trace from cable 1's adapter goes on along cable 0 unless cut."""
+    first, first_adapter = _with_adapter(_line((60, 150), (560, 150)), 0.004)
+    second, second_adapter = _with_adapter(_line((420, 440), (300, 150))[::-1], 0.012)
+    image, adapters = _render([first, second]), np.array([first_adapter, second_adapter])
+    ends = [e.xy for e in detect_endpoints(image)]
+    tip, length_px = np.array([300.0, 150.0]), float(np.hypot(120, 290))
+    (uncut,) = trace_back(image, ends, adapters, [1], [])
+    (cut,) = trace_back(image, ends, adapters, [1], [], cable_length_px=length_px)
+    assert np.linalg.norm(uncut.trace_px[-1] - tip) > 60  # it went on along cable 0
+    assert np.linalg.norm(cut.trace_px[-1] - tip) < 12 and not cut.at_adapter
+    assert len(cut.trace_px) < len(uncut.trace_px)
+    with pytest.raises(ValueError, match="cable_length_px"):
+        trace_back(image, ends, adapters, [1], [], cable_length_px=0.0)
+
+
+def test_a_back_trace_to_a_start_a_little_longer_than_the_cable_is_kept_whole_and_a_much_longer_one_is_cut(crossing_an_adapter):
+    image, adapters, starts = crossing_an_adapter
+    ends = [e.xy for e in detect_endpoints(image)]
+    (whole,) = trace_back(image, ends, adapters, [1], starts)
+    traced_px = float(np.sum(np.linalg.norm(np.diff(whole.trace_px, axis=0), axis=1)))
+    (within_error,) = trace_back(image, ends, adapters, [1], starts, cable_length_px=traced_px / 1.03)
+    (too_long,) = trace_back(image, ends, adapters, [1], starts, cable_length_px=traced_px / 1.2)
+    assert whole.start_index == within_error.start_index == 1
+    assert too_long.start_index is None and len(too_long.trace_px) < len(whole.trace_px)
