@@ -6,7 +6,9 @@ one it comes near; where the cable goes on beyond that adapter (it crosses or pa
 adapter is not where it ends, and the cable is traced again without it. A trace that stops
 anywhere else (the view's edge, a loop, a cable end away from every adapter, the step budget) is
 reported as that, never matched to the nearest adapter: an inspection that guessed would name a
-wrong port as confidently as a right one.
+wrong port as confidently as a right one. Where the traces from the free ends leave an adapter
+unaccounted for, its cable is traced back from the adapter (`trace_back`), and only a cable both
+directions agree on is settled (`agreeing_with_back_traces`).
 """
 
 from __future__ import annotations
