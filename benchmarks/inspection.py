@@ -46,6 +46,7 @@ from perception.inspection import (  # noqa: E402
     free_ends,
     inspect_cables,
     reaching_unreached,
+    revised_indices,
     starts_behind_touching_ends,
     trace_back,
     unreached_adapters,
@@ -58,7 +59,7 @@ RESULTS = Path(__file__).resolve().parent / "results"
 SCENES_FILE = RESULTS / "inspection_scenes.jsonl"
 WRONG_ADAPTER = "wrong_adapter"
 ENDINGS = (WRONG_ADAPTER,) + tuple(e.value for e in InspectionEnd if e is not InspectionEnd.ADAPTER)
-DEVELOPMENT_SEED = 1100  # A1-A3 seeds 1100-1109: where the tree's rules were chosen, never reported as its figure
+DEVELOPMENT_SEED = 1100  # A1-A3 seeds from 1100 (1100-1129 so far): where the tree's rules are chosen, never reported as its figure
 PAPER = {"A1": "26/30", "A2": "23/30", "A3": "23/30"}  # HANDLOOM on the real robot (80 %); its analytic baseline: 3, 2, 1 /30
 PAPER_ANALYTIC = {"A1": "3/30", "A2": "2/30", "A3": "1/30"}
 
@@ -99,7 +100,7 @@ def inspect_scene(cases: list[Case], method: str) -> dict:
         "from_touching_ends": len(detected) - from_free_ends,
         "second_opinions": len(retraced),
         "back_traces": len(missed),
-        "settled_both_ways": sum(k >= len(before_back_traces) or r is not before_back_traces[k] for k, r in enumerate(detected)),
+        "settled_both_ways": len(revised_indices(before_back_traces, detected)),
         "tree_success": verdict,
         "tree_correct": verdict and all(_cable_at(r.start_px, cases) == r.adapter_index for r in detected),
         "elapsed_s": round(time.perf_counter() - started, 2),

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from perception.learning.curves import arc_length
 from perception.tracing import StopRules, TraceEnd, trace
 from perception.tracing.image_input import prepare
 from perception.tracing.overlay import draw_trace
@@ -194,6 +195,11 @@ def agreeing_with_back_traces(
     return tuple(revised) + added
 
 
+def revised_indices(results: Sequence[InspectionResult], revised: Sequence[InspectionResult]) -> tuple[int, ...]:
+    """The traces of `revised` that are not those of `results`: replaced, or added after them."""
+    return tuple(k for k, r in enumerate(revised) if k >= len(results) or r is not results[k])
+
+
 def free_ends(ends_px: Sequence, adapters_px: Sequence, *, own_end_px: float = ADAPTER_OWN_END_PX) -> tuple[tuple[float, float], ...]:
     """The cable ends in `ends_px` that are not an adapter's own end: where "every cable in view" starts."""
     adapters = _points(adapters_px, "adapters_px")
@@ -316,7 +322,7 @@ def _cable_goes_on(score: np.ndarray, points: np.ndarray, adapter_px: np.ndarray
 
 def _within_length(points: np.ndarray, starts: np.ndarray, length_px: float) -> np.ndarray:
     """A back trace no longer than its cable: cut at `length_px`, unless it came to a start within the tracer's length error."""
-    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))])
+    arc = arc_length(points)
     at_start = _nearest(starts, points[-1], SAME_END_PX) is not None
     if arc[-1] <= length_px or (at_start and arc[-1] <= (1.0 + TRACED_LENGTH_ERROR) * length_px):
         return points

@@ -43,6 +43,7 @@ from perception.inspection import (
     ended_elsewhere,
     ends_not_traced,
     reaching_unreached,
+    revised_indices,
     starts_behind_touching_ends,
     unreached_adapters,
     with_second_opinions,
@@ -270,7 +271,7 @@ class TraceBack(InspectionRevision):
         new_ends = ends_not_traced(backs)
         forwards = inspect_charged(self.services, observation, new_ends, adapters) if new_ends else ()
         revised = agreeing_with_back_traces(results, backs, forwards)
-        changed = [k for k, r in enumerate(revised) if k >= len(results) or r is not results[k]]
+        changed = revised_indices(results, revised)
         return revised, backs, changed, {k: draw_inspection(observation.image, revised[k], adapters) for k in changed}
 
     def finish(self, traced) -> Status:
