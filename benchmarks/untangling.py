@@ -49,7 +49,9 @@ from benchmarks.sweep import JobError, run_sweep  # noqa: E402
 RESULTS = Path(__file__).resolve().parent / "results"
 SEED_SETS = Path(__file__).resolve().parent / "seed_sets.yaml"
 DEFAULT_PRESETS = [presets.DEFAULT, "baseline"]
-PAPER = {"D1": "80 %", "D2": "73 %", "D3": "93 %"}  # HANDLOOM's real-robot untangling success per tier
+# HANDLOOM's real-robot untangling success per tier. On D3 the paper's headline 93 % (14/15) is the
+# first knot untied; both knots, which is what "success" counts here, were 6/15.
+PAPER = {"D1": "80 %", "D2": "73 %", "D3": "40 % (first knot 93 %)"}
 
 OUTCOMES = {
     "success": "untied, and the tree said so",
