@@ -96,17 +96,16 @@ class CablePerception:
     def adapters(self, observation: Observation):
         return self.adapters_px()
 
-    def inspect(self, observation: Observation, ends_xy, adapters_xy, *, other_tracer: bool = False):
-        """Each free end among `ends_xy` traced to the adapters, by the session's tracer or (`other_tracer`) the other one."""
-        from perception.inspection import free_ends, inspect_cables
+    def inspect(self, observation: Observation, starts_xy, adapters_xy, *, other_tracer: bool = False):
+        """Each start traced to the adapters, by the session's tracer or (`other_tracer`) the other one."""
+        from perception.inspection import inspect_cables
         from perception.tracing import other_method
 
         perception = self.config.perception
-        starts = free_ends(list(ends_xy), list(adapters_xy))
         method = other_method(perception.tracer) if other_tracer else perception.tracer
         return inspect_cables(
             observation.image,
-            starts,
+            list(starts_xy),
             list(adapters_xy),
             method=method,
             step_px=perception.step_px,

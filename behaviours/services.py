@@ -50,13 +50,13 @@ class PerceptionService(Protocol):
     def adapters(self, observation: Observation) -> Sequence[tuple[float, float]]:
         """(x, y) of each cable's adapter, the ports an inspection traces to; empty where the workcell knows none."""
 
-    def inspect(self, observation: Observation, ends_xy, adapters_xy, *, other_tracer: bool = False) -> Sequence[Any]:
-        """A `perception.inspection.InspectionResult` per free end among `ends_xy` (an end at an adapter is not one),
-        traced by the session's tracer or, with `other_tracer`, by the other one (a second opinion)."""
+    def inspect(self, observation: Observation, starts_xy, adapters_xy, *, other_tracer: bool = False) -> Sequence[Any]:
+        """A `perception.inspection.InspectionResult` per start of `starts_xy`, traced by the session's tracer or, with
+        `other_tracer`, by the other one (a second opinion)."""
 
     def trace_back(self, observation: Observation, ends_xy, adapters_xy, adapter_indices, starts_xy) -> Sequence[Any]:
         """A `perception.inspection.BackTrace` per adapter of `adapter_indices` with an end among `ends_xy` at it: its cable
-        traced back from there, stopping at the `starts_xy` already traced and at the other adapters."""
+        traced back from there, stopping at the `starts_xy` already traced or where the cable ends."""
 
 
 class ManipulationService(Protocol):

@@ -47,6 +47,7 @@ SAME_END_PX = 20.0  # an end against a strand this close to a start already trac
 # bends where the cable does not): back traces that came to their own cable's start on development
 # scenes (A1-A3 1107, 1112, 1116, 1128) measured 0.99-1.03 of the cable's length.
 TRACED_LENGTH_ERROR = 0.05
+LEFT_ADAPTER_PX = 2 * ADAPTER_OWN_END_PX  # a back trace that got no farther than this from its adapter found no cable
 _HEADING_POINTS = 3  # the heading is taken over the last few steps, steadier than the last one
 _ADAPTER_COLOUR = (0, 200, 255)  # BGR amber: every adapter
 _REACHED_COLOUR = (80, 230, 80)  # BGR green: the one the trace reached
@@ -59,7 +60,8 @@ class BackTrace:
     adapter_index: int
     trace_px: np.ndarray  # (N, 2) (x, y) from the adapter's own end
     start_index: int | None  # the start (of those given) it came back to
-    at_adapter: bool  # it stopped at an adapter, or never left one: no cable end found
+    never_left_adapter: bool  # it never got farther than LEFT_ADAPTER_PX from its own adapter: no cable found
+    came_back: bool  # it left its own adapter and stopped there again: it began or ended at its cable's free end
     steps: int
     elapsed_s: float
 
@@ -128,8 +130,11 @@ def trace_back(
     """Trace each adapter of `adapter_indices` back along its cable, from its own end (the detected end in `ends_px` at it).
 
     The trace stops at the `starts_px` already traced, or where the cable ends. Adapters do not stop
-    it: it looks for a cable end, and one that stops at an adapter found none (`at_adapter`). An
-    adapter with no end detected at it is not traced. A trace run the other way crosses the same
+    it: it looks for a cable end, and one that never left its own adapter found no cable
+    (`never_left_adapter`). A cable joins one adapter to one free end, and the endpoint detector
+    takes a free end that lies close to an adapter for the adapter's own end. So a back trace that
+    stopped at another adapter stopped at a free end lying there; one that came back to its own
+    (`came_back`) began or ended at its cable's free end, lying beside the adapter. An adapter with no end detected at it is not traced. A trace run the other way crosses the same
     crossings from the other side, so where a forward trace took a wrong strand the back trace often
     does not. With `cable_length_px` (the longest cable the workcell holds), a back trace longer than
     that is cut there: it ran past its cable's end, which lies on another strand with no gap to stop
@@ -148,12 +153,14 @@ def trace_back(
         traced = trace(image, ends[own], method=method, endpoints=starts, rules=rules, model=model)
         points = traced.points if cable_length_px is None else _within_length(traced.points, starts, cable_length_px)
         last = points[-1]
+        left = bool(np.linalg.norm(points - adapters[index], axis=1).max() > LEFT_ADAPTER_PX)
         traces.append(
             BackTrace(
                 adapter_index=int(index),
                 trace_px=points,
                 start_index=_nearest(starts, last, SAME_END_PX),
-                at_adapter=_nearest(adapters, last, ADAPTER_OWN_END_PX) is not None,
+                never_left_adapter=not left,
+                came_back=left and bool(np.linalg.norm(last - adapters[index]) <= ADAPTER_OWN_END_PX),
                 steps=traced.steps,
                 elapsed_s=traced.elapsed_s,
             )
@@ -162,8 +169,8 @@ def trace_back(
 
 
 def ends_not_traced(backs: Sequence[BackTrace]) -> tuple[tuple[float, float], ...]:
-    """Where the back traces that came to no traced start and no adapter stopped: cable ends the first traces missed."""
-    return tuple((float(b.trace_px[-1][0]), float(b.trace_px[-1][1])) for b in _to_new_ends(backs))
+    """Cable ends the first traces missed: where each back trace to no traced start stopped, and began if it came back."""
+    return tuple(end for _, end in _new_ends(backs))
 
 
 def agreeing_with_back_traces(
@@ -191,7 +198,7 @@ def agreeing_with_back_traces(
                 first.steps + back.steps,
                 first.elapsed_s + back.elapsed_s,
             )
-    added = tuple(f for b, f in zip(_to_new_ends(backs), forwards, strict=True) if f.adapter_index == b.adapter_index)
+    added = tuple(f for (b, _), f in zip(_new_ends(backs), forwards, strict=True) if f.adapter_index == b.adapter_index)
     return tuple(revised) + added
 
 
@@ -331,8 +338,10 @@ def _within_length(points: np.ndarray, starts: np.ndarray, length_px: float) -> 
     return np.vstack([points[:inside], end])
 
 
-def _to_new_ends(backs: Sequence[BackTrace]) -> list[BackTrace]:
-    return [b for b in backs if b.start_index is None and not b.at_adapter]
+def _new_ends(backs: Sequence[BackTrace]) -> list[tuple[BackTrace, tuple[float, float]]]:
+    """(back trace, cable end) for each end a back trace to no traced start found: two if it came back to its adapter."""
+    found = [b for b in backs if b.start_index is None and not b.never_left_adapter]
+    return [(b, (float(b.trace_px[k][0]), float(b.trace_px[k][1]))) for b in found for k in ((-1, 0) if b.came_back else (-1,))]
 
 
 def _nearest(points: np.ndarray, xy, within_px: float) -> int | None:

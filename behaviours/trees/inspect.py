@@ -15,10 +15,10 @@ adapter nothing reached is that cable. A trace that ended elsewhere, or that sha
 with another, is traced once more by the other tracer (the learned and the analytic tracer go wrong
 in different places). An adapter still not reached exactly once has its cable traced back from the
 adapter's own end; where that back trace comes to a disputed start, or to an end no trace started
-from whose forward trace reaches the same adapter, both ways agree and the cable is settled. What
-then still ends elsewhere is reported by where it ended, never matched
-to an adapter, and two traces still at one adapter mean one of them is wrong, so neither passes as
-success.
+from whose forward trace reaches the same adapter, both ways agree and the cable is settled (such an
+end may lie beside an adapter: the detector took it for the adapter's own). What then still ends
+elsewhere is reported by where it ended, never matched to an adapter, and two traces still at one
+adapter mean one of them is wrong, so neither passes as success.
 """
 
 from __future__ import annotations
@@ -42,6 +42,7 @@ from perception.inspection import (
     draw_inspection,
     ended_elsewhere,
     ends_not_traced,
+    free_ends,
     reaching_unreached,
     revised_indices,
     starts_behind_touching_ends,
@@ -149,7 +150,7 @@ class InspectCables(InspectionJob):
 
     def work(self, inputs, cancel: threading.Event):
         observation, ends, adapters = inputs
-        results = inspect_charged(self.services, observation, ends, adapters)
+        results = inspect_charged(self.services, observation, free_ends(ends, adapters), adapters)
         return results, [draw_inspection(observation.image, r, adapters) for r in results]
 
     def finish(self, traced) -> Status:
@@ -193,7 +194,7 @@ class InspectEndsAgainstStrands(InspectionRevision):
     def work(self, inputs, cancel: threading.Event):
         observation, _, adapters, results = inputs
         touching = self.services.perception.touching_ends(observation)
-        starts = starts_behind_touching_ends(touching, [r.start_px for r in results])
+        starts = free_ends(starts_behind_touching_ends(touching, [r.start_px for r in results]), adapters)
         more = inspect_charged(self.services, observation, starts, adapters) if starts else ()
         kept = reaching_unreached(results, more)
         return results, more, kept, [draw_inspection(observation.image, r, adapters) for r in kept]
@@ -281,7 +282,8 @@ class TraceBack(InspectionRevision):
                 "back_trace",
                 adapter_index=back.adapter_index,
                 start_index=back.start_index,
-                at_adapter=back.at_adapter,
+                never_left_adapter=back.never_left_adapter,
+                came_back=back.came_back,
                 end_px=[float(v) for v in back.trace_px[-1]],
                 trace_points=len(back.trace_px),
             )

@@ -35,6 +35,7 @@ from behaviours.trees.inspect import FindAdapters, InspectionJob, inspect_charge
 from behaviours.trees.subtrees import capture
 from config import AppConfig
 from manipulation.demonstration import DemonstrationError, load_demonstration
+from perception.inspection import free_ends
 
 TARGET_END = "/target_end"  # (x, y) of the free end of the cable that reaches an adapter: where its trace starts
 TARGET_ADAPTER = "/target_adapter"  # (x, y) of the adapter that cable reaches: where its trace ends
@@ -129,7 +130,7 @@ class FindTargetCable(InspectionJob):
 
     def work(self, inputs, cancel: threading.Event):
         observation, ends, adapters = inputs
-        results = inspect_charged(self.services, observation, ends, adapters)
+        results = inspect_charged(self.services, observation, free_ends(ends, adapters), adapters)
         reaching = [r for r in results if r.adapter_index is not None]
         if len(reaching) != 1:
             raise JobFailed(

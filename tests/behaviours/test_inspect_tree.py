@@ -21,8 +21,8 @@ def result(start, adapter=None, ended_by=InspectionEnd.ADAPTER):
     return InspectionResult(start, adapter, ended_by if adapter is None else InspectionEnd.ADAPTER, np.array([start, (5.0, 5.0)]), 20, 0.1)
 
 
-def back(adapter, to_px, start_index=None, at_adapter=False):
-    return BackTrace(adapter, np.array([ADAPTERS[adapter], to_px]), start_index, at_adapter, 30, 0.1)
+def back(adapter, to_px, start_index=None, never_left_adapter=False, came_back=False):
+    return BackTrace(adapter, np.array([ADAPTERS[adapter], to_px]), start_index, never_left_adapter, came_back, 30, 0.1)
 
 
 def run(services):
@@ -41,7 +41,7 @@ def test_every_cable_traced_to_its_adapter_succeeds_and_records_which_adapter_ea
     services = make_services(perception)
     status, board = run(services)
     assert status == Status.SUCCESS
-    assert perception.inspected == [(ENDS, ADAPTERS)]  # every end in view and every adapter, for perception to sort
+    assert perception.inspected == [(ENDS[:3], ADAPTERS)]  # every free end in view (not adapter 0's own), every adapter
     assert [e["adapter_index"] for e in events(services, "inspection_trace")] == [2, 0, 1]
     assert [e["name"] for e in events(services, "picture")] == [f"overlays/inspection_{k:02d}.png" for k in range(3)]
     assert events(services, "inspection") == [{"adapters_reached": [2, 0, 1], "ended_by": ["adapter"] * 3}]
@@ -88,7 +88,7 @@ def test_a_cable_whose_end_lies_against_a_strand_is_traced_from_that_end_when_it
     services = make_services(perception)
     status, board = run(services)
     assert status == Status.SUCCESS
-    assert perception.inspected == [(free, ADAPTERS), ([start], ADAPTERS)]
+    assert perception.inspected == [(ENDS[:2], ADAPTERS), ([start], ADAPTERS)]
     assert [r.adapter_index for r in board.get(INSPECTION)] == [2, 0, 1]
     assert events(services, "touching_end_trace") == [{"start_px": list(start), "adapter_index": 1, "ended_by": "adapter", "kept": True}]
     assert [e["name"] for e in events(services, "picture")] == [f"overlays/inspection_{k:02d}.png" for k in range(3)]
@@ -152,7 +152,14 @@ def test_an_adapter_left_unreached_is_traced_back_and_a_new_end_whose_trace_reac
     assert perception.inspected[1:] == [([1], [ENDS[0], ENDS[1]], "back"), ([ENDS[2]], ADAPTERS)]
     assert [r.adapter_index for r in board.get(INSPECTION)] == [2, 0, 1]
     assert events(services, "back_trace") == [
-        {"adapter_index": 1, "start_index": None, "at_adapter": False, "end_px": list(ENDS[2]), "trace_points": 2}
+        {
+            "adapter_index": 1,
+            "start_index": None,
+            "never_left_adapter": False,
+            "came_back": False,
+            "end_px": list(ENDS[2]),
+            "trace_points": 2,
+        }
     ]
     assert events(services, "picture")[-1]["name"] == "overlays/inspection_02_both_ways.png"
 

@@ -9,9 +9,11 @@ from config import load_config
 from hardware.sim.rendering import CableDrawing, render_cables
 from perception.endpoints import TouchingEnd, detect_endpoints, detect_touching_ends
 from perception.inspection import (
+    BackTrace,
     InspectionEnd,
     InspectionResult,
     adapters_not_reached_once,
+    agreeing_with_back_traces,
     draw_inspection,
     ends_not_traced,
     every_cable_at_an_adapter,
@@ -126,11 +128,40 @@ def test_an_adapters_cable_traced_back_runs_across_another_adapter_to_its_free_e
     image, adapters, starts = crossing_an_adapter
     ends = [e.xy for e in detect_endpoints(image)]
     (untraced,) = trace_back(image, ends, adapters, [1], [starts[0]])
-    assert (untraced.adapter_index, untraced.start_index, untraced.at_adapter) == (1, None, False)
+    assert (untraced.adapter_index, untraced.start_index, untraced.never_left_adapter) == (1, None, False)
     (end,) = ends_not_traced([untraced])
     assert np.linalg.norm(np.subtract(end, starts[1])) < 15
     (traced,) = trace_back(image, ends, adapters, [1], starts)
     assert traced.start_index == 1 and ends_not_traced([traced]) == ()
+
+
+def test_a_free_end_beside_another_cables_adapter_is_found_by_the_back_trace_and_settled_both_ways():
+    """Cable 1's free end lies 28 px below cable 0's adapter, so the detector's end there counts as the adapter's own."""
+    first, first_adapter = _with_adapter(_line((60, 150), (400, 150)), 0.004)
+    second, second_adapter = _with_adapter(_line((first_adapter[0], 150 + 28), (first_adapter[0], 440)), 0.004)
+    image, adapters = _render([first, second]), np.array([first_adapter, second_adapter])
+    ends = [e.xy for e in detect_endpoints(image)]
+    starts = free_ends(ends, adapters)
+    assert len(starts) == 1 and np.allclose(starts[0], (60, 150), atol=3)  # cable 1's free end is taken for adapter 0's
+    (first_trace,) = inspect_cables(image, starts, adapters)
+    (back,) = trace_back(image, ends, adapters, [1], starts)
+    assert (back.start_index, back.never_left_adapter, back.came_back) == (None, False, False)
+    (end,) = ends_not_traced([back])
+    assert np.linalg.norm(np.subtract(end, second.points_px[0])) < 12
+    forwards = inspect_cables(image, [end], adapters)
+    settled = agreeing_with_back_traces((first_trace,), [back], forwards)
+    assert [r.adapter_index for r in settled] == [0, 1]
+
+
+def test_a_back_trace_that_came_back_to_its_adapter_offers_both_of_its_ends_and_keeps_the_one_whose_trace_agrees():
+    trace = np.array([(100.0, 100.0), (300.0, 300.0), (110.0, 105.0)])
+    came_back = BackTrace(0, trace, None, False, True, 30, 0.1)
+    assert ends_not_traced([came_back]) == ((110.0, 105.0), (100.0, 100.0))
+    lost = InspectionResult((110.0, 105.0), None, InspectionEnd.LOST, trace[::-1], 30, 0.1)
+    reaches = InspectionResult((100.0, 100.0), 0, InspectionEnd.ADAPTER, trace, 30, 0.1)
+    assert agreeing_with_back_traces((), [came_back], [lost, reaches]) == (reaches,)
+    never_left = BackTrace(0, trace[:1], None, True, False, 1, 0.1)
+    assert ends_not_traced([never_left]) == ()
 
 
 def test_an_adapter_without_a_detected_end_at_it_is_not_traced_back(crossing_an_adapter):
@@ -148,7 +179,7 @@ def test_a_back_trace_that_runs_past_its_cables_end_onto_another_strand_is_cut_a
     (uncut,) = trace_back(image, ends, adapters, [1], [])
     (cut,) = trace_back(image, ends, adapters, [1], [], cable_length_px=length_px)
     assert np.linalg.norm(uncut.trace_px[-1] - tip) > 60  # it went on along cable 0
-    assert np.linalg.norm(cut.trace_px[-1] - tip) < 12 and not cut.at_adapter
+    assert np.linalg.norm(cut.trace_px[-1] - tip) < 12 and not cut.never_left_adapter
     assert len(cut.trace_px) < len(uncut.trace_px)
     with pytest.raises(ValueError, match="cable_length_px"):
         trace_back(image, ends, adapters, [1], [], cable_length_px=0.0)
