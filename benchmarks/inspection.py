@@ -59,7 +59,7 @@ RESULTS = Path(__file__).resolve().parent / "results"
 SCENES_FILE = RESULTS / "inspection_scenes.jsonl"
 WRONG_ADAPTER = "wrong_adapter"
 ENDINGS = (WRONG_ADAPTER,) + tuple(e.value for e in InspectionEnd if e is not InspectionEnd.ADAPTER)
-DEVELOPMENT_SEED = 1100  # A1-A3 seeds from 1100 (1100-1129 so far): where the tree's rules are chosen, never reported as its figure
+DEVELOPMENT_SEED = 1100  # A1-A3 seeds from 1100 (1100-1159 so far): where the tree's rules are chosen, never reported as its figure
 PAPER = {"A1": "26/30", "A2": "23/30", "A3": "23/30"}  # HANDLOOM on the real robot (80 %); its analytic baseline: 3, 2, 1 /30
 PAPER_ANALYTIC = {"A1": "3/30", "A2": "2/30", "A3": "1/30"}
 
