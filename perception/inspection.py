@@ -134,12 +134,13 @@ def trace_back(
     (`never_left_adapter`). A cable joins one adapter to one free end, and the endpoint detector
     takes a free end that lies close to an adapter for the adapter's own end. So a back trace that
     stopped at another adapter stopped at a free end lying there; one that came back to its own
-    (`came_back`) began or ended at its cable's free end, lying beside the adapter. An adapter with no end detected at it is not traced. A trace run the other way crosses the same
-    crossings from the other side, so where a forward trace took a wrong strand the back trace often
-    does not. With `cable_length_px` (the longest cable the workcell holds), a back trace longer than
-    that is cut there: it ran past its cable's end, which lies on another strand with no gap to stop
-    at, and went on along that strand. One that came to a start is kept whole if it is longer only
-    by the tracer's own length error (TRACED_LENGTH_ERROR).
+    (`came_back`) began or ended at its cable's free end, lying beside the adapter. An adapter with
+    no end detected at it is not traced. A trace run the other way crosses the same crossings from
+    the other side, so where a forward trace took a wrong strand the back trace often does not.
+    With `cable_length_px` (the longest cable the workcell holds), a back trace longer than that is
+    cut there: it ran past its cable's end, which lies on another strand with no gap to stop at, and
+    went on along that strand. One that came to a start is kept whole if it is longer only by the
+    tracer's own length error (TRACED_LENGTH_ERROR).
     """
     if cable_length_px is not None and not cable_length_px > 0:
         raise ValueError(f"cable_length_px must be positive or None, got {cable_length_px}")
