@@ -104,21 +104,21 @@ class ScriptedPerception:
 
     adapter_positions: list = field(default_factory=list)  # (x, y) of each adapter, every look
     inspections: list = field(default_factory=list)  # what each inspect() call returns: InspectionResults
-    inspected: list = field(default_factory=list)  # (ends, adapters) each inspect() call was given
+    inspected: list = field(default_factory=list)  # (starts, adapters) each inspect() call was given
 
     def adapters(self, observation):
         return list(self.adapter_positions)
 
     second_opinions: list = field(default_factory=list)  # what each other-tracer inspect() returns; none: it agrees with the first
 
-    def inspect(self, observation, ends_xy, adapters_xy, *, other_tracer=False):
+    def inspect(self, observation, starts_xy, adapters_xy, *, other_tracer=False):
         if other_tracer:
-            self.inspected.append((list(ends_xy), list(adapters_xy), "other tracer"))
+            self.inspected.append((list(starts_xy), list(adapters_xy), "other tracer"))
             if self.second_opinions:
                 return self.second_opinions.pop(0)
             first = {tuple(r.start_px): r for r in self.inspections[0]}
-            return tuple(first[tuple(end)] for end in ends_xy)
-        self.inspected.append((list(ends_xy), list(adapters_xy)))
+            return tuple(first[tuple(start)] for start in starts_xy)
+        self.inspected.append((list(starts_xy), list(adapters_xy)))
         return self.inspections.pop(0) if len(self.inspections) > 1 else self.inspections[0]
 
     back_traces: list = field(default_factory=list)  # what each trace_back() returns: BackTraces; none: no adapter has an end

@@ -94,7 +94,7 @@ def test_the_target_is_traced_from_its_free_end_to_its_adapter_among_distractors
     scripted.estimate = recording
     run(make_services(scripted), tmp_path)
     assert starts == [(TARGET_END, [TARGET_END, ADAPTER])] * 4
-    assert scripted.inspected[0] == (ENDS, [ADAPTER])  # every end in view, for perception to trace to an adapter
+    assert scripted.inspected[0] == (ENDS, [ADAPTER])  # every free end in view (none lies at the adapter), traced to it
 
 
 def test_a_last_action_that_leaves_other_crossings_than_demonstrated_fails_the_replay(make_services, tmp_path):
