@@ -30,6 +30,7 @@ import yaml
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from benchmarks import presets  # noqa: E402
+from benchmarks.report import paired_counts, rate_with_interval  # noqa: E402
 from benchmarks.sweep import JobError, run_sweep  # noqa: E402
 from benchmarks.untangling import run_episode, this_machine  # noqa: E402
 
@@ -126,9 +127,11 @@ def load(path: Path) -> list[FaultEpisode]:
 
 
 def table(episodes: list[FaultEpisode], tiers: list[str], faults: list[str]) -> str:
+    """One row a tier and fault type; a fault's success is set beside the fault-free sessions of its own seeds."""
     lines = [
-        "| tier | fault | rate | success | fault-free, same seeds | crashed | hung | injected / episode | failures met (kind/code: times) |",
-        "| --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+        "| tier | fault | rate | success (95 % interval) | fault-free, same seeds | points from fault-free | paired: only fault-free / only with fault "
+        "| false terminations | crashed | hung | injected / episode | failures met (kind/code: times) |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     for tier in tiers:
         free = {e.seed: e for e in episodes if e.tier == tier and e.fault == FAULT_FREE}
@@ -137,27 +140,47 @@ def table(episodes: list[FaultEpisode], tiers: list[str], faults: list[str]) -> 
             if not runs:
                 continue
             status = Counter(e.status for e in runs)
-            beside = [free[e.seed] for e in runs if e.seed in free]
             met: Counter = Counter()
             for e in runs:
                 met.update(e.episode["failures"] if e.episode else {})
             injected = sum(sum(e.injected.values()) for e in runs) / len(runs)
             lines.append(
-                f"| {tier} | {fault} | {'-' if runs[0].rate is None else f'{runs[0].rate:g}'} | {_successes(runs)} | "
-                f"{_successes(beside) if beside and fault != FAULT_FREE else '-'} | {status['crashed']} | {status['hung']} | "
-                f"{injected:.1f} | {', '.join(f'{k}: {v}' for k, v in met.most_common()) or '-'} |"
+                f"| {tier} | {fault} | {'-' if runs[0].rate is None else f'{runs[0].rate:g}'} | {_rate(runs)} | "
+                f"{_beside_fault_free(runs, free) if fault != FAULT_FREE else '- | - | -'} | {_outcomes(runs, 'false_termination')} | "
+                f"{status['crashed']} | {status['hung']} | {injected:.1f} | {', '.join(f'{k}: {v}' for k, v in met.most_common()) or '-'} |"
             )
     return "\n".join(lines)
 
 
-def _successes(runs: list[FaultEpisode]) -> str:
-    return f"{sum(e.status == 'ended' and e.episode['outcome'] == 'success' for e in runs)}/{len(runs)}"
+def _succeeded(e: FaultEpisode) -> bool:
+    return e.status == "ended" and e.episode["outcome"] == "success"
+
+
+def _outcomes(runs: list[FaultEpisode], outcome: str) -> int:
+    return sum(e.status == "ended" and e.episode["outcome"] == outcome for e in runs)
+
+
+def _rate(runs: list[FaultEpisode]) -> str:
+    return rate_with_interval(sum(map(_succeeded, runs)), len(runs))
+
+
+def _beside_fault_free(runs: list[FaultEpisode], free: dict[int, FaultEpisode]) -> str:
+    """Three cells: the fault-free rate on the seeds both ran, the difference in points, and the paired count."""
+    with_fault = {e.seed: _succeeded(e) for e in runs if e.seed in free}
+    if not with_fault:
+        return "- | - | -"
+    without = {seed: _succeeded(free[seed]) for seed in with_fault}
+    only_free, only_fault, _, _ = paired_counts(without, with_fault)
+    points = 100 * (sum(with_fault.values()) - sum(without.values())) / len(with_fault)
+    return f"{rate_with_interval(sum(without.values()), len(without))} | {points:+.0f} | {only_free} / {only_fault}"
 
 
 def how_it_ran(episodes: list[FaultEpisode], command: str) -> str:
     machines = Counter(e.machine for e in episodes)
+    codes = Counter((e.episode or {}).get("code") or "not recorded" for e in episodes)
     return (
         f"Command: `{command}`. Machines: {', '.join(f'{m} ({n} episodes)' for m, n in machines.most_common()) or '-'}. "
+        f"Code (the commit each episode ran at): {', '.join(f'{c} ({n})' for c, n in codes.most_common()) or '-'}. "
         f"Episodes: {len(episodes)}; the session cap, success and the outcomes are those of `benchmarks/untangling.py`. "
         "A session's course depends on the CPU (README), so compare a fault's row with the fault-free one of the same machine.\n"
     )
