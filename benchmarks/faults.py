@@ -130,8 +130,9 @@ def table(episodes: list[FaultEpisode], tiers: list[str], faults: list[str]) -> 
     """One row a tier and fault type; a fault's success is set beside the fault-free sessions of its own seeds."""
     lines = [
         "| tier | fault | rate | success (95 % interval) | fault-free, same seeds | points from fault-free | paired: only fault-free / only with fault "
-        "| false terminations | crashed | hung | injected / episode | failures met (kind/code: times) |",
-        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+        "| false terminations | crashed | hung | injected / episode | sessions that met it: untangled (fault-free, same seeds) "
+        "| failures met (kind/code: times) |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     for tier in tiers:
         free = {e.seed: e for e in episodes if e.tier == tier and e.fault == FAULT_FREE}
@@ -147,7 +148,8 @@ def table(episodes: list[FaultEpisode], tiers: list[str], faults: list[str]) -> 
             lines.append(
                 f"| {tier} | {fault} | {'-' if runs[0].rate is None else f'{runs[0].rate:g}'} | {_rate(runs)} | "
                 f"{_beside_fault_free(runs, free) if fault != FAULT_FREE else '- | - | -'} | {_outcomes(runs, 'false_termination')} | "
-                f"{status['crashed']} | {status['hung']} | {injected:.1f} | {', '.join(f'{k}: {v}' for k, v in met.most_common()) or '-'} |"
+                f"{status['crashed']} | {status['hung']} | {injected:.1f} | {_where_met(runs, free) if fault != FAULT_FREE else '-'} | "
+                f"{', '.join(f'{k}: {v}' for k, v in met.most_common()) or '-'} |"
             )
     return "\n".join(lines)
 
@@ -162,6 +164,16 @@ def _outcomes(runs: list[FaultEpisode], outcome: str) -> int:
 
 def _rate(runs: list[FaultEpisode]) -> str:
     return rate_with_interval(sum(map(_succeeded, runs)), len(runs))
+
+
+def _where_met(runs: list[FaultEpisode], free: dict[int, FaultEpisode]) -> str:
+    """At a realistic rate many sessions never meet their fault; what the fault did shows on those that did."""
+    met = [e for e in runs if sum(e.injected.values())]
+    if not met:
+        return "0"
+    beside = [free[e.seed] for e in met if e.seed in free]
+    fault_free = f"{sum(map(_succeeded, beside))}/{len(beside)}" if beside else "-"
+    return f"{len(met)}: {sum(map(_succeeded, met))}/{len(met)} ({fault_free})"
 
 
 def _beside_fault_free(runs: list[FaultEpisode], free: dict[int, FaultEpisode]) -> str:
@@ -234,7 +246,9 @@ def main(argv: list[str] | None = None) -> None:
         f"Untangling with one injected fault type at a time (`config/presets/faults/<fault>.yaml`, the rate beside it), "
         f"beside fault-free sessions on the same seeds ({', '.join(map(str, seeds))}); sessions capped at {args.max_minutes:g} "
         f"session minutes. Crashed: the episode raised or its process died; hung: killed after {args.hang_minutes:g} wall "
-        f"minutes.\n\n{table(episodes, args.tiers, faults)}\n\n{how_it_ran(episodes, f'.venv/bin/python {command}')}"
+        f"minutes. Paired: seeds untangled only without the fault / only with it. At these rates many sessions never meet "
+        f"their fault; the sessions that met it (the record shows it injected at least once) are counted apart, with how "
+        f"many of them untangled and how many of the fault-free sessions of the same seeds did.\n\n{table(episodes, args.tiers, faults)}\n\n{how_it_ran(episodes, f'.venv/bin/python {command}')}"
     )
     (args.results_dir / "faults.md").write_text(text)
     print(text)

@@ -24,16 +24,19 @@ def test_a_fault_sweep_records_an_ended_episode_and_kills_a_hung_one(tmp_path):
     assert "| D1 | none | - | 0/2 (0-66 %) |" in table and "| D1 | grasp_miss |" in table
 
 
-def _episode(fault, seed, outcome):
+def _episode(fault, seed, outcome, injected=0):
     episode = {"outcome": outcome, "failures": {}, "code": "abc1234"}
-    return faults.FaultEpisode(fault, None if fault == "none" else 0.05, "D1", seed, 6.0, "ended", episode, {}, None, 1.0, "cpu")
+    met = {fault: injected} if injected else {}
+    return faults.FaultEpisode(fault, None if fault == "none" else 0.05, "D1", seed, 6.0, "ended", episode, met, None, 1.0, "cpu")
 
 
 def test_the_table_sets_each_fault_beside_the_fault_free_sessions_of_its_own_seeds():
     episodes = [_episode("none", seed, "success") for seed in (1, 2, 3, 4)]
-    episodes += [_episode("grasp_miss", 1, "success"), _episode("grasp_miss", 2, "false_termination"), _episode("grasp_miss", 5, "success")]
+    episodes += [_episode("grasp_miss", 1, "success"), _episode("grasp_miss", 2, "false_termination", injected=2)]
+    episodes.append(_episode("grasp_miss", 5, "success"))
     row = next(line for line in faults.table(episodes, ["D1"], ["none", "grasp_miss"]).splitlines() if "grasp_miss" in line)
     cells = [cell.strip() for cell in row.strip("|").split("|")]
     assert cells[3].startswith("2/3 ")  # seed 5 has no fault-free session, but counts for the fault's own rate
     assert cells[4].startswith("2/2 ") and cells[5] == "-50" and cells[6] == "1 / 0"  # on seeds 1 and 2 only
     assert cells[7] == "1"  # the false termination
+    assert cells[11] == "1: 0/1 (1/1)"  # only seed 2 met a missed grasp, and lost what the fault-free session won
