@@ -11,7 +11,7 @@ raises or dies counts as crashed, and one still running after --hang-minutes of 
 counts as hung; neither stops the others. Each episode is appended to --results-dir's
 faults_episodes.jsonl as it ends (with the faults the session record says were injected), and a
 rerun skips those already there; faults.md (the table, the command and the machines) is rebuilt
-from that file. Session records go to --out/<fault>/<tier>_s<seed>/.
+from that file, and `--report` rebuilds it without running anything (after a sweep was stopped). Session records go to --out/<fault>/<tier>_s<seed>/.
 """
 
 from __future__ import annotations
@@ -209,16 +209,26 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--hang-minutes", type=float, default=60.0, help="wall time after which an episode counts as hung and is killed")
     parser.add_argument("--out", type=Path, default=Path("runs/benchmark-faults"))
     parser.add_argument("--results-dir", type=Path, default=RESULTS, help="where faults_episodes.jsonl and faults.md go")
+    parser.add_argument("--report", action="store_true", help="run nothing; rebuild faults.md from the episodes recorded at this cap")
     parser.add_argument("--one", nargs=3, metavar=("FAULT", "TIER", "SEED"), help=argparse.SUPPRESS)  # one episode, in its own process
     args = parser.parse_args(argv)
     if args.one:
         fault, tier, seed = args.one
         print(json.dumps(run_one(fault, tier, int(seed), args.out, args.max_minutes)))
         return
-    if not args.seeds:
+    if not args.seeds and not args.report:
         parser.error("--seeds is required: the scenes to run")
     args.results_dir.mkdir(parents=True, exist_ok=True)
     episodes_file = args.results_dir / "faults_episodes.jsonl"
+    if not args.report:
+        run(args, episodes_file)
+    episodes = [e for e in load(episodes_file) if e.tier in args.tiers and e.max_minutes == args.max_minutes]
+    (args.results_dir / "faults.md").write_text(report(episodes, args.tiers, args.max_minutes, args.hang_minutes))
+    print((args.results_dir / "faults.md").read_text())
+
+
+def run(args: argparse.Namespace, episodes_file: Path) -> None:
+    """Every episode of the arguments' seeds, tiers and faults not yet in `episodes_file`, appended as each ends."""
     done = {e.key for e in load(episodes_file)}
     jobs = [
         (fault, tier, seed)
@@ -238,20 +248,29 @@ def main(argv: list[str] | None = None) -> None:
             out.write(json.dumps(asdict(episode)) + "\n")
         outcome = episode.episode["outcome"] if episode.episode else episode.error
         print(f"{episode.fault} {episode.tier} seed {episode.seed}: {episode.status} ({outcome})", flush=True)
-    episodes = [e for e in load(episodes_file) if e.tier in args.tiers and e.max_minutes == args.max_minutes]
+
+
+def report(episodes: list[FaultEpisode], tiers: list[str], max_minutes: float, hang_minutes: float) -> str:
+    """faults.md: the table, and the command that reproduces it (a rerun of it adds any episode not yet recorded)."""
     faults = [f for f in [FAULT_FREE, *fault_types()] if any(e.fault == f for e in episodes)]
-    command = " ".join(["benchmarks/faults.py", *(sys.argv[1:] if argv is None else argv)])
     seeds = sorted({e.seed for e in episodes})
-    text = (
+    ran = [t for t in tiers if any(e.tier == t for e in episodes)]
+    command = f"benchmarks/faults.py --tiers {' '.join(ran)} --seeds {' '.join(map(str, seeds))} --max-minutes {max_minutes:g}"
+    missing = len(ran) * len(seeds) * len(faults) - len({e.key for e in episodes})
+    return (
         f"Untangling with one injected fault type at a time (`config/presets/faults/<fault>.yaml`, the rate beside it), "
-        f"beside fault-free sessions on the same seeds ({', '.join(map(str, seeds))}); sessions capped at {args.max_minutes:g} "
-        f"session minutes. Crashed: the episode raised or its process died; hung: killed after {args.hang_minutes:g} wall "
+        f"beside fault-free sessions on the same seeds ({', '.join(map(str, seeds))}); sessions capped at {max_minutes:g} "
+        f"session minutes. Crashed: the episode raised or its process died; hung: killed after {hang_minutes:g} wall "
         f"minutes. Paired: seeds untangled only without the fault / only with it. At these rates many sessions never meet "
         f"their fault; the sessions that met it (the record shows it injected at least once) are counted apart, with how "
-        f"many of them untangled and how many of the fault-free sessions of the same seeds did.\n\n{table(episodes, args.tiers, faults)}\n\n{how_it_ran(episodes, f'.venv/bin/python {command}')}"
+        f"many of them untangled and how many of the fault-free sessions of the same seeds did.\n\n{table(episodes, tiers, faults)}\n\n"
+        f"{how_it_ran(episodes, f'.venv/bin/python {command}')}"
+        + (
+            f"Not yet run: {missing} episode{'s' if missing != 1 else ''} of these tiers, seeds and faults; the command above adds them.\n"
+            if missing
+            else ""
+        )
     )
-    (args.results_dir / "faults.md").write_text(text)
-    print(text)
 
 
 if __name__ == "__main__":

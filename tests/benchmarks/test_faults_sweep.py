@@ -2,6 +2,7 @@
 wall limit is killed and recorded as hung, and the table is rebuilt from every episode recorded."""
 
 import json
+from dataclasses import asdict
 
 import pytest
 
@@ -40,3 +41,12 @@ def test_the_table_sets_each_fault_beside_the_fault_free_sessions_of_its_own_see
     assert cells[4].startswith("2/2 ") and cells[5] == "-50" and cells[6] == "1 / 0"  # on seeds 1 and 2 only
     assert cells[7] == "1"  # the false termination
     assert cells[11] == "1: 0/1 (1/1)"  # only seed 2 met a missed grasp, and lost what the fault-free session won
+
+
+def test_a_report_run_rebuilds_the_table_from_the_episodes_recorded_and_says_what_is_missing(tmp_path):
+    episodes = [_episode("none", 1, "success"), _episode("none", 2, "not_untied"), _episode("grasp_miss", 1, "success")]
+    (tmp_path / "faults_episodes.jsonl").write_text("".join(json.dumps(asdict(e)) + "\n" for e in episodes))
+    faults.main(["--tiers", "D1", "--max-minutes", "6", "--results-dir", str(tmp_path), "--report"])
+    text = (tmp_path / "faults.md").read_text()
+    assert "| D1 | none | - | 1/2 (" in text and "| D1 | grasp_miss | 0.05 | 1/1 (" in text
+    assert "--tiers D1 --seeds 1 2 --max-minutes 6`" in text and "Not yet run: 1 episode of" in text  # grasp_miss on seed 2
