@@ -11,7 +11,8 @@ raises or dies counts as crashed, and one still running after --hang-minutes of 
 counts as hung; neither stops the others. Each episode is appended to --results-dir's
 faults_episodes.jsonl as it ends (with the faults the session record says were injected), and a
 rerun skips those already there; faults.md (the table, the command and the machines) is rebuilt
-from that file, and `--report` rebuilds it without running anything (after a sweep was stopped). Session records go to --out/<fault>/<tier>_s<seed>/.
+from that file, and `--report` rebuilds it without running anything (after a sweep was stopped).
+Session records go to --out/<fault>/<tier>_s<seed>/.
 """
 
 from __future__ import annotations
