@@ -155,12 +155,16 @@ def table(episodes: list[FaultEpisode], tiers: list[str], faults: list[str]) -> 
     return "\n".join(lines)
 
 
+def _ended_with(e: FaultEpisode, outcome: str) -> bool:
+    return e.status == "ended" and e.episode["outcome"] == outcome
+
+
 def _succeeded(e: FaultEpisode) -> bool:
-    return e.status == "ended" and e.episode["outcome"] == "success"
+    return _ended_with(e, "success")
 
 
 def _outcomes(runs: list[FaultEpisode], outcome: str) -> int:
-    return sum(e.status == "ended" and e.episode["outcome"] == outcome for e in runs)
+    return sum(_ended_with(e, outcome) for e in runs)
 
 
 def _rate(runs: list[FaultEpisode]) -> str:
@@ -224,8 +228,9 @@ def main(argv: list[str] | None = None) -> None:
     if not args.report:
         run(args, episodes_file)
     episodes = [e for e in load(episodes_file) if e.tier in args.tiers and e.max_minutes == args.max_minutes]
-    (args.results_dir / "faults.md").write_text(report(episodes, args.tiers, args.max_minutes, args.hang_minutes))
-    print((args.results_dir / "faults.md").read_text())
+    text = report(episodes, args.tiers, args.max_minutes, args.hang_minutes)
+    (args.results_dir / "faults.md").write_text(text)
+    print(text)
 
 
 def run(args: argparse.Namespace, episodes_file: Path) -> None:
