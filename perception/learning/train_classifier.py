@@ -16,7 +16,6 @@ import time
 import numpy as np
 import torch
 from torch.nn import functional as F
-from tqdm import tqdm
 
 from perception.learning.dataset import SynthDataset
 from perception.learning.models import CLASSIFIER_CONFIGS, OverUnderNet, parameter_count
@@ -25,8 +24,10 @@ from perception.learning.training import (
     augmented_batches,
     command_line,
     data_record,
+    one_cycle_optimiser,
     save_epoch,
     seed_everything,
+    train_epoch,
     training_parser,
     training_record,
 )
@@ -63,9 +64,8 @@ def train(args: argparse.Namespace, command: str) -> dict:
     train_set = crossing_sample_set(train_data, range(train_images), args.seed, spec, "train samples")
     val_set = crossing_sample_set(val_data, range(val_images), args.seed + 1, spec, "val samples")
     model = OverUnderNet(CLASSIFIER_CONFIGS[args.model])
-    optimiser = torch.optim.AdamW(model.parameters(), lr=args.lr, weight_decay=1e-4)
-    steps = args.epochs * int(np.ceil(len(train_set) / args.batch))
-    schedule = torch.optim.lr_scheduler.OneCycleLR(optimiser, max_lr=args.lr, total_steps=steps, pct_start=0.15)
+    batches = int(np.ceil(len(train_set) / args.batch))
+    optimiser, schedule = one_cycle_optimiser(model, args.lr, args.epochs * batches)
     labels = torch.from_numpy(train_set.over.astype(np.float32))
     print(
         f"{args.model} classifier: {parameter_count(model)} parameters; {len(train_set)} train / "
@@ -73,20 +73,15 @@ def train(args: argparse.Namespace, command: str) -> dict:
     )
     history, best, started = [], None, time.perf_counter()
     for epoch in range(1, args.epochs + 1):
-        model.train()
-        bar = tqdm(
+        train_epoch(
+            model,
             augmented_batches(train_set.inputs, _GREY, args.batch, rng, shuffle=True),
-            total=int(np.ceil(len(train_set) / args.batch)),
+            lambda index, x: F.binary_cross_entropy_with_logits(model(x), labels[index]),
+            optimiser,
+            schedule,
+            total=batches,
             desc=f"epoch {epoch}/{args.epochs}",
-            unit="batch",
         )
-        for index, x in bar:
-            loss = F.binary_cross_entropy_with_logits(model(x), labels[index])
-            optimiser.zero_grad(set_to_none=True)
-            loss.backward()
-            optimiser.step()
-            schedule.step()
-            bar.set_postfix(loss=f"{loss.item():.4f}")
         p_over = predict(model, val_set, 512, args.seed + 2)
         threshold, accuracy = choose_threshold(p_over, val_set.over)
         val_loss = F.binary_cross_entropy(

@@ -17,7 +17,6 @@ from pathlib import Path
 import numpy as np
 import torch
 from torch.nn import functional as F
-from tqdm import tqdm
 
 from perception.learning.dataset import SynthDataset
 from perception.learning.inference import read_checkpoint
@@ -27,8 +26,10 @@ from perception.learning.training import (
     augmented_batches,
     command_line,
     data_record,
+    one_cycle_optimiser,
     save_epoch,
     seed_everything,
+    train_epoch,
     training_parser,
     training_record,
 )
@@ -86,27 +87,22 @@ def train(args: argparse.Namespace, command: str) -> dict:
     model = TracerUNet(TRACER_CONFIGS[args.model])
     if args.init:
         model.load_state_dict(initial_weights(args.init, args.model))
-    optimiser = torch.optim.AdamW(model.parameters(), lr=args.lr, weight_decay=1e-4)
-    steps = args.epochs * int(np.ceil(len(train_set) / args.batch))
-    schedule = torch.optim.lr_scheduler.OneCycleLR(optimiser, max_lr=args.lr, total_steps=steps, pct_start=0.15)
+    batches = int(np.ceil(len(train_set) / args.batch))
+    optimiser, schedule = one_cycle_optimiser(model, args.lr, args.epochs * batches)
     print(f"{args.model} tracer: {parameter_count(model)} parameters; {len(train_set)} train / {len(val_set)} val samples")
     history, best, started = [], None, time.perf_counter()
     for epoch in range(1, args.epochs + 1):
-        model.train()
-        bar = tqdm(
+        train_epoch(
+            model,
             augmented_batches(train_set.inputs, _GREY, args.batch, rng, shuffle=True),
-            total=int(np.ceil(len(train_set) / args.batch)),
+            lambda index, x: F.binary_cross_entropy_with_logits(
+                model(x), heatmap_targets(torch.from_numpy(train_set.targets_xy[index]), spec.crop_px, spec.label_sigma_px)
+            ),
+            optimiser,
+            schedule,
+            total=batches,
             desc=f"epoch {epoch}/{args.epochs}",
-            unit="batch",
         )
-        for index, x in bar:
-            target = heatmap_targets(torch.from_numpy(train_set.targets_xy[index]), spec.crop_px, spec.label_sigma_px)
-            loss = F.binary_cross_entropy_with_logits(model(x), target)
-            optimiser.zero_grad(set_to_none=True)
-            loss.backward()
-            optimiser.step()
-            schedule.step()
-            bar.set_postfix(loss=f"{loss.item():.4f}")
         figures = {"epoch": epoch, **evaluate(model, val_set, spec, 256, args.seed + 2)}
         history.append(figures)
         print(

@@ -1,4 +1,4 @@
-"""What the two training CLIs share: seeding, batching with augmentation, checkpoint writing.
+"""What the two training CLIs share: seeding, batching with augmentation, the optimiser and its epoch, checkpoint writing.
 
 A checkpoint is a plain dict (loadable with `torch.load(weights_only=True)`):
   checkpoint_version, kind ("tracer" | "overunder"), model_name, model_config, state_dict,
@@ -15,11 +15,12 @@ import json
 import random
 import shlex
 import sys
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import numpy as np
 import torch
+from tqdm import tqdm
 
 from perception.learning.dataset import SynthDataset
 from perception.learning.synth import augment
@@ -45,6 +46,37 @@ def augmented_batches(
         x = inputs[index].astype(np.float32) / 255.0
         x[:, grey_channel] = augment(x[:, grey_channel], rng)
         yield index, torch.from_numpy(x)
+
+
+def one_cycle_optimiser(model: torch.nn.Module, lr: float, total_steps: int):
+    """(AdamW, its one-cycle schedule over `total_steps`): both trainers warm up for 15 % of the run, then anneal."""
+    optimiser = torch.optim.AdamW(model.parameters(), lr=lr, weight_decay=1e-4)
+    return optimiser, torch.optim.lr_scheduler.OneCycleLR(optimiser, max_lr=lr, total_steps=total_steps, pct_start=0.15)
+
+
+def train_epoch(
+    model: torch.nn.Module,
+    batches: Iterator[tuple[np.ndarray, torch.Tensor]],
+    loss_of: Callable[[np.ndarray, torch.Tensor], torch.Tensor],
+    optimiser,
+    schedule,
+    *,
+    total: int,
+    desc: str,
+) -> list[float]:
+    """One optimiser step a batch, `loss_of(indices, inputs)` giving its loss; returns the losses, in order."""
+    model.train()
+    losses = []
+    bar = tqdm(batches, total=total, desc=desc, unit="batch")
+    for index, x in bar:
+        loss = loss_of(index, x)
+        optimiser.zero_grad(set_to_none=True)
+        loss.backward()
+        optimiser.step()
+        schedule.step()
+        losses.append(loss.item())
+        bar.set_postfix(loss=f"{losses[-1]:.4f}")
+    return losses
 
 
 def training_record(args, command: str, train_samples: int, seconds: float) -> dict:

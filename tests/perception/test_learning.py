@@ -18,6 +18,7 @@ from perception.learning.samples import crossing_samples, tracer_samples
 from perception.learning.synth import SynthSpec, augment, label_crossing, synth_image, synth_scene
 from perception.learning.train_classifier import choose_threshold
 from perception.learning.train_tracer import argmax_xy, heatmap_targets
+from perception.learning.training import one_cycle_optimiser, train_epoch
 from perception.topology import find_self_crossings
 
 HELD_OUT_SEED = 777
@@ -160,16 +161,11 @@ def test_samples_put_the_label_one_step_ahead_and_mostly_near_crossings():
 
 
 def _loss_drops(model, inputs, loss_fn, steps=15):
+    """The trainers' own epoch, over `steps` copies of one batch."""
     torch.manual_seed(0)
-    optimiser = torch.optim.Adam(model.parameters(), lr=3e-3)
-    model.train()
-    losses = []
-    for _ in range(steps):
-        loss = loss_fn(model(inputs))
-        optimiser.zero_grad()
-        loss.backward()
-        optimiser.step()
-        losses.append(loss.item())
+    optimiser, schedule = one_cycle_optimiser(model, 3e-3, steps)
+    batches = iter([(np.arange(len(inputs)), inputs)] * steps)
+    losses = train_epoch(model, batches, lambda _, x: loss_fn(model(x)), optimiser, schedule, total=steps, desc="tiny")
     return losses[0], losses[-1]
 
 
