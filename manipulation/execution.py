@@ -2,6 +2,8 @@
 
 The executor never hangs (each robot call has the robot's own timeout), can be cancelled between
 steps by the behaviour tree, and leaves the robot safe after a failure: grippers open, arms home.
+A protective stop is the exception: the controller refuses every command until a reset, so the
+arms are left where they stopped, for the tree's reset (`behaviours.manipulation_actions.RecoverArms`).
 """
 
 from __future__ import annotations
@@ -10,7 +12,7 @@ import threading
 import time
 from dataclasses import dataclass
 
-from hardware.interfaces import ARMS, BimanualRobot, HardwareError
+from hardware.interfaces import ARMS, BimanualRobot, HardwareError, ProtectiveStop
 from manipulation.plans import Grasp, Home, Plan, Release, Step, Waypoint, step_label
 from manipulation.validation import validate
 
@@ -55,6 +57,8 @@ def execute(plan: Plan, robot: BimanualRobot, cancel: threading.Event | None = N
             return result("cancelled", f"{plan.primitive} cancelled before step {index}{_recover(robot)}", index)
         try:
             _run(step, robot)
+        except ProtectiveStop as error:
+            return result(error.reason, f"{plan.primitive} step {index} ({step_label(step)}): {error}; arms left for a reset", index)
         except HardwareError as error:
             return result(error.reason, f"{plan.primitive} step {index} ({step_label(step)}): {error}{_recover(robot)}", index)
         except BaseException:

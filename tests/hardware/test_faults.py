@@ -259,7 +259,8 @@ def test_a_protective_stop_fails_the_plan_and_leaves_the_arms_for_a_reset():
     sim = straight_sim()
     _, robot, _ = faulty(sim, protective_stop=1.0)
     result = execute(pick_plan(sim), robot)
-    assert not result.ok and result.reason == "protective_stop" and "recovery failed" in result.message
+    assert not result.ok and result.reason == "protective_stop" and "arms left for a reset" in result.message
+    assert "recovery failed" not in result.message  # no release or home tried while the stop is latched
     robot.reset()
     robot.home()
     assert np.allclose(sim.world.gripper_position_m("right"), sim.world.park_position_m("right"))
