@@ -42,17 +42,20 @@ The dated experiments behind the present defaults, under the old system names: `
 """
 
 
+def _untitled(text: str) -> str:
+    """`text` without its own "# " title: the page gives each section its title."""
+    lines = text.strip().splitlines()
+    return "\n".join(lines[1:] if lines and lines[0].startswith("# ") else lines).strip()
+
+
 def _part(name: str) -> str:
-    """A result file and its notes, the file's own title dropped and its sections one level down."""
+    """A result file and its notes, each one's own title dropped and their sections one level down."""
     path = RESULTS / name
-    body = path.read_text().strip() if path.exists() else "Not run yet."
+    body = _untitled(path.read_text()) if path.exists() else "Not run yet."
     notes = path.with_name(f"{path.stem}_notes.md")
     if notes.exists():
-        body += "\n\n" + notes.read_text().strip()
-    lines = body.splitlines()
-    if lines and lines[0].startswith("# "):
-        lines = lines[1:]
-    return "\n".join(lines).strip().replace("\n## ", "\n### ")
+        body += "\n\n" + _untitled(notes.read_text())
+    return body.replace("\n## ", "\n### ")
 
 
 def page() -> str:
