@@ -17,7 +17,6 @@ from hardware.interfaces import Arm
 from hardware.yumi.errors import GripperFault, ProgramFailed
 
 STROKE_MM = 25.0  # the SmartGripper's finger gap range is 0-25 mm
-MAX_HOLD_FORCE_N = 20.0  # g_GripIn's holding force goes up to 20 N
 SIGNAL_UNITS_PER_MM = 10.0  # hand_ActualPosition_<L|R> is in tenths of a millimetre
 
 
