@@ -30,7 +30,7 @@ def draw_state(image: np.ndarray, state) -> np.ndarray:
         cv2.drawMarker(picture, centre, _SKIPPED_BGR, cv2.MARKER_DIAMOND, 18, 2)
     topology = state.topology
     end = f"{state.trace.end.name} (by length)" if getattr(state, "end_by_length", False) else state.trace.end.name
-    caption = f"end {end} | {len({c.crossing_id for c in state.crossings})} crossings | {topology.status}"
+    caption = f"end {end} | {state.crossing_count} crossings | {topology.status}"
     if topology.name:
         caption += f" ({topology.name})"
     if coverage is not None and coverage.untraced_px:

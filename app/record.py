@@ -84,7 +84,8 @@ class SessionRecord:
             trace_end=state.trace.end.name,
             trace_min_confidence=round(state.trace.min_confidence, 3),
             end_by_length=bool(state.end_by_length),
-            crossings=len(state.crossings),
+            crossings=state.crossing_count,
+            crossing_visits=len(state.crossings),  # what the tree's look counts (`behaviours.manipulation_actions.look_of`)
             untraced_px=round(float(state.coverage.untraced_px), 1),
             length_fraction=None if state.coverage.length_fraction is None else round(float(state.coverage.length_fraction), 3),
             topology={"status": topology.status, "genus": topology.genus, "name": topology.name, "knots": len(topology.knots)},

@@ -123,8 +123,7 @@ def _progress_line() -> str:
     board = py_trees.blackboard.Blackboard
     actions = board.get(keys.ACTIONS)
     last = f"{actions[-1]['primitive']} ({'ok' if actions[-1]['ok'] else actions[-1]['reason']})" if actions else "none"
-    crossings = board.get(keys.STATE).crossings if board.exists(keys.STATE) else None
-    seen = "-" if crossings is None else str(len({c.crossing_id for c in crossings}))
+    seen = str(board.get(keys.STATE).crossing_count) if board.exists(keys.STATE) else "-"
     return f"[cycle {board.get(keys.CYCLE)}] last action: {last} | crossings seen: {seen}"
 
 

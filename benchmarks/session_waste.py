@@ -105,7 +105,7 @@ def session_waste(folder: Path) -> Waste:
                 waste.cable_at_border += bool(mask[:b].any() or mask[-b:].any() or mask[:, :b].any() or mask[:, -b:].any())
         elif kind == "state":
             topology = event["topology"]
-            look = tree_look(event["trace_end"], event["crossings"], topology["status"], topology.get("genus"))
+            look = tree_look(event["trace_end"], event["crossing_visits"], topology["status"], topology.get("genus"))
             if pending is not None:
                 waste.judged[pending[1:]] += 1
                 waste.changed[pending[1:]] += look != pending[0]

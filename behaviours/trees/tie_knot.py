@@ -175,7 +175,7 @@ class TraceTargetCable(JobBehaviour):
     def finish(self, state) -> Status:
         self.blackboard.set(keys.STATE, state)
         self.services.record.save_state(self.blackboard.get(keys.OBSERVATION), state)
-        self.feedback_message = f"trace {len(state.trace.points)} pts, end {state.trace.end.name}, {crossing_count(state)} crossing(s)"
+        self.feedback_message = f"trace {len(state.trace.points)} pts, end {state.trace.end.name}, {state.crossing_count} crossing(s)"
         return Status.SUCCESS
 
 
@@ -198,7 +198,7 @@ class MatchesDemonstration(py_trees.behaviour.Behaviour):
         expected = demonstration.crossings_before(step)
         count = len(demonstration.actions)
         when = f"before action {step + 1} of {count}" if step < count else f"after the last action ({count})"
-        seen = crossing_count(self.blackboard.get(keys.STATE))
+        seen = self.blackboard.get(keys.STATE).crossing_count
         if seen == expected:
             self.feedback_message = f"{when}: {seen} crossing(s), as demonstrated"
             return Status.SUCCESS
@@ -255,8 +255,3 @@ class PickAndPlace(ManipulationAction):
 
     def work(self, inputs, cancel: threading.Event):
         return self.services.manipulation.pick_and_place(*inputs, cancel)
-
-
-def crossing_count(state) -> int:
-    """Physical crossings on a trace: each is visited twice, sharing its crossing_id."""
-    return len({c.crossing_id for c in state.crossings})

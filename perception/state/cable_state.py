@@ -51,3 +51,8 @@ class CableState:
     coverage: Coverage  # how much visible cable the trace left out
     elapsed_s: float
     end_by_length: bool = False  # the tracer retraced, but had followed all the cable in view, about its length: likely at the far end
+
+    @property
+    def crossing_count(self) -> int:
+        """Physical crossings: `crossings` lists each one's two visits, which share its crossing_id."""
+        return len({c.crossing_id for c in self.crossings})

@@ -21,7 +21,9 @@ def test_short_session_records_events_pictures_snapshots_and_summary(tmp_path, c
     assert closure != "0_1"
     events = [json.loads(line) for line in (folder / "events.jsonl").read_text().splitlines()]
     assert events[0]["type"] == "session_start" and events[-1]["type"] == "session_end"
-    assert any(e["type"] == "state" for e in events)
+    states = [e for e in events if e["type"] == "state"]
+    assert states and any(e["crossings"] for e in states)  # C1 is a knot: its looks show crossings
+    assert all(e["crossing_visits"] == 2 * e["crossings"] for e in states)  # the picture's count, and the tree's
     assert list((folder / "observations").glob("*.png")) and list((folder / "overlays").glob("*.png"))
     assert (folder / "tree.png").stat().st_size > 0
     snapshots = (folder / "snapshots.txt").read_text()

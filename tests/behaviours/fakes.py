@@ -25,6 +25,7 @@ def state(end="ENDPOINT", knots=0, knotted=None, untraced_px=0.0, end_by_length=
     return SimpleNamespace(
         trace=SimpleNamespace(points=np.zeros((10, 2)), end=End[end], steps=10),
         crossings=(),
+        crossing_count=0,
         topology=SimpleNamespace(
             knots=tuple(range(knots)),
             heuristic_knots=tuple(range(knots)),

@@ -38,6 +38,7 @@ def looks(*crossings: int):
     for count in crossings:
         cable = state()
         cable.crossings = tuple(SimpleNamespace(crossing_id=k // 2, trace_index=k, t=0.5) for k in range(2 * count))
+        cable.crossing_count = count
         out.append(cable)
     return out
 

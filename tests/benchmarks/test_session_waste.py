@@ -22,7 +22,7 @@ def _record(folder, looks_and_moves, *, blank_look=False):
             continue
         events.append({"type": "endpoints", "endpoints_px": [[20.0, 50.0]]})
         end, crossings = look
-        events.append({"type": "state", "trace_end": end, "crossings": crossings, "topology": {"status": "knotted", "genus": 1}})
+        events.append({"type": "state", "trace_end": end, "crossing_visits": crossings, "topology": {"status": "knotted", "genus": 1}})
         events.append({"type": "action", "primitive": move, "ok": True})
     (folder / "events.jsonl").write_text("".join(json.dumps(e) + "\n" for e in events))
     return folder
