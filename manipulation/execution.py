@@ -57,10 +57,9 @@ def execute(plan: Plan, robot: BimanualRobot, cancel: threading.Event | None = N
             return result("cancelled", f"{plan.primitive} cancelled before step {index}{_recover(robot)}", index)
         try:
             _run(step, robot)
-        except ProtectiveStop as error:
-            return result(error.reason, f"{plan.primitive} step {index} ({step_label(step)}): {error}; arms left for a reset", index)
         except HardwareError as error:
-            return result(error.reason, f"{plan.primitive} step {index} ({step_label(step)}): {error}{_recover(robot)}", index)
+            after = "; arms left for a reset" if isinstance(error, ProtectiveStop) else _recover(robot)
+            return result(error.reason, f"{plan.primitive} step {index} ({step_label(step)}): {error}{after}", index)
         except BaseException:
             _recover(robot)
             raise
