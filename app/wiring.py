@@ -300,7 +300,7 @@ class CableManipulation:
             raise JobFailed(FailureKind.PRECONDITION, "action_not_on_trace", str(error)) from None
 
     def pick_and_place(self, observation: Observation, state, mapped, cancel: threading.Event):
-        """The demonstrated arm carries the pick at the demonstrated height (the robot's lift height, for this move)."""
+        """The demonstrated arm carries the pick at the demonstrated height (the robot's lift height, for this move), under the held strand if there is one."""
         from manipulation import plan_pick_and_place
 
         with self._planning():
@@ -312,6 +312,8 @@ class CableManipulation:
                 robot_config=dataclasses.replace(self.config.robot, lift_height_m=mapped.lift_m),
                 arm=mapped.arm,
                 trace_px=state.trace.points,
+                hold_px=mapped.hold_px,
+                hold_lift_m=mapped.hold_lift_m,
             )
         return self._run(plan, cancel)
 

@@ -55,7 +55,7 @@ session:
   compute_clock: modelled   # modelled: perception and planning cost compute_costs' fixed figures, so a seeded session takes the same course on a busy machine; measured: their wall time
   snapshots: changes
   out_dir: runs
-  demonstration: ""     # the tie-knot tree's demonstration file (format: handloom-demonstration/1), relative to the working directory; other trees ignore it
+  demonstration: ""     # the tie-knot tree's demonstration file (format: handloom-demonstration/2; /1 still read), relative to the working directory; other trees ignore it
 compute_costs:           # the modelled clock's charges (seconds), fitted by benchmarks/compute_costs.py (BENCHMARKS.md: its command, machine and load)
   detect_endpoints_s: 0.092
   find_hidden_ends_s: 0.199  # one call seen: rerun the fit with sessions that look for hidden ends more often

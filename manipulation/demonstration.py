@@ -6,6 +6,12 @@ length, and fraction between the crossing visits around it), where it put the pi
 trace's own frame, how high it lifted, which arm, and how many crossings the cable showed before.
 A file that does not fit this shape is refused with one `DemonstrationError` naming the file, the
 action and the field, before any motion.
+
+Version 2 adds an optional `hold` to an action: a point of the trace that the other arm picks up
+and holds at `lift_m` while this action carries its pick underneath, then lays back on top. A
+pick-and-place alone lays what it carries over everything it crosses, so no sequence of them can
+put a cable end under a strand; the held strand is how a knot's "under" is made. Version 1 files
+(no holds) still load.
 """
 
 from __future__ import annotations
@@ -16,7 +22,8 @@ from typing import Any
 
 import yaml
 
-FORMAT = "handloom-demonstration/1"
+FORMAT = "handloom-demonstration/2"
+READABLE_FORMATS = ("handloom-demonstration/1", FORMAT)
 ARMS = ("left", "right")
 REPLAY_BY = ("fraction", "arc_length")  # HANDLOOM's two ways of finding a pick on a new trace
 MAX_ARC_M = 10.0  # longer than any cable this robot handles
@@ -46,6 +53,14 @@ class TracePosition:
 
 
 @dataclass(frozen=True)
+class HeldStrand:
+    """A strand the other arm holds up while the action's pick passes under it."""
+
+    at: TracePosition
+    lift_m: float  # held this high above where it lay
+
+
+@dataclass(frozen=True)
 class DemonstrationAction:
     """One pick-and-place, relative to the trace seen before it."""
 
@@ -55,6 +70,7 @@ class DemonstrationAction:
     lift_m: float  # carried this high above the pick
     arm: str
     crossings_before: int  # crossings the trace showed before this action
+    hold: HeldStrand | None = None  # held up by the other arm during the carry
 
 
 @dataclass(frozen=True)
@@ -92,25 +108,34 @@ def save_demonstration(demonstration: Demonstration, path: str | Path) -> None:
         "description": demonstration.description,
         "replay_by": demonstration.replay_by,
         "final_crossings": demonstration.final_crossings,
-        "actions": [
-            {
-                "arm": a.arm,
-                "crossings_before": a.crossings_before,
-                "pick": {"arc_m": a.pick.arc_m, "interval": a.pick.interval, "fraction": a.pick.fraction},
-                "displacement": {"along_m": a.along_m, "across_m": a.across_m},
-                "lift_m": a.lift_m,
-            }
-            for a in demonstration.actions
-        ],
+        "actions": [_action_fields(a) for a in demonstration.actions],
     }
     _parse(data, Path(path))  # never write a file that would not load
     Path(path).write_text(yaml.safe_dump(data, sort_keys=False))
 
 
+def _action_fields(action: DemonstrationAction) -> dict:
+    fields = {
+        "arm": action.arm,
+        "crossings_before": action.crossings_before,
+        "pick": _position_fields(action.pick),
+        "displacement": {"along_m": action.along_m, "across_m": action.across_m},
+        "lift_m": action.lift_m,
+    }
+    if action.hold is not None:
+        fields["hold"] = {**_position_fields(action.hold.at), "lift_m": action.hold.lift_m}
+    return fields
+
+
+def _position_fields(position: TracePosition) -> dict:
+    return {"arc_m": position.arc_m, "interval": position.interval, "fraction": position.fraction}
+
+
 def _parse(data: Any, path: Path) -> Demonstration:
     top = _Fields(data, path, None, "", {"format", "knot", "description", "replay_by", "final_crossings", "actions"})
-    if top.get("format", str) != FORMAT:
-        raise DemonstrationError(path, "format", f"{FORMAT!r}", data["format"])
+    version = top.get("format", str)
+    if version not in READABLE_FORMATS:
+        raise DemonstrationError(path, "format", f"one of {list(READABLE_FORMATS)}", version)
     actions = top.get("actions", list)
     if not actions:
         raise DemonstrationError(path, "actions", "at least one action", actions)
@@ -118,29 +143,39 @@ def _parse(data: Any, path: Path) -> Demonstration:
         knot=top.get("knot", str),
         replay_by=top.choice("replay_by", REPLAY_BY),
         final_crossings=top.number("final_crossings", int, 0, MAX_CROSSINGS),
-        actions=tuple(_action(item, path, index) for index, item in enumerate(actions)),
+        actions=tuple(_action(item, path, index, version) for index, item in enumerate(actions)),
         description=top.get("description", str, optional=True) or "",
     )
 
 
-def _action(data: Any, path: Path, index: int) -> DemonstrationAction:
-    fields = _Fields(data, path, index, "", {"arm", "crossings_before", "pick", "displacement", "lift_m"})
+def _action(data: Any, path: Path, index: int, version: str) -> DemonstrationAction:
+    known = {"arm", "crossings_before", "pick", "displacement", "lift_m"} | ({"hold"} if version == FORMAT else set())
+    fields = _Fields(data, path, index, "", known)
     crossings = fields.number("crossings_before", int, 0, MAX_CROSSINGS)
-    pick = _Fields(fields.get("pick", dict), path, index, "pick.", {"arc_m", "interval", "fraction"})
     moved = _Fields(fields.get("displacement", dict), path, index, "displacement.", {"along_m", "across_m"})
+    hold = fields.get("hold", dict, optional=True)
     return DemonstrationAction(
-        # a trace with n crossings visits each twice, so it has 2n visits and 2n + 1 intervals between them
-        pick=TracePosition(
-            pick.number("arc_m", float, 0.0, MAX_ARC_M),
-            pick.number("interval", int, 0, 2 * crossings),
-            pick.number("fraction", float, 0.0, 1.0),
-        ),
+        pick=_position(_Fields(fields.get("pick", dict), path, index, "pick.", {"arc_m", "interval", "fraction"}), crossings),
         along_m=moved.number("along_m", float, -MAX_DISPLACEMENT_M, MAX_DISPLACEMENT_M),
         across_m=moved.number("across_m", float, -MAX_DISPLACEMENT_M, MAX_DISPLACEMENT_M),
         lift_m=fields.number("lift_m", float, *LIFT_RANGE_M),
         arm=fields.choice("arm", ARMS),
         crossings_before=crossings,
+        hold=None if hold is None else _held(_Fields(hold, path, index, "hold.", {"arc_m", "interval", "fraction", "lift_m"}), crossings),
     )
+
+
+def _position(fields: _Fields, crossings: int) -> TracePosition:
+    # a trace with n crossings visits each twice, so it has 2n visits and 2n + 1 intervals between them
+    return TracePosition(
+        fields.number("arc_m", float, 0.0, MAX_ARC_M),
+        fields.number("interval", int, 0, 2 * crossings),
+        fields.number("fraction", float, 0.0, 1.0),
+    )
+
+
+def _held(fields: _Fields, crossings: int) -> HeldStrand:
+    return HeldStrand(_position(fields, crossings), fields.number("lift_m", float, *LIFT_RANGE_M))
 
 
 class _Fields:

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from manipulation.demonstration import DemonstrationAction, TracePosition
+from manipulation.demonstration import DemonstrationAction, HeldStrand, TracePosition
 from manipulation.grasp_poses import TANGENT_HALF_WINDOW_PX, arc_lengths_px, as_trace, point_at_arc, project_onto_trace
 
 
@@ -26,6 +26,8 @@ class MappedAction:
     pick_arc_m: float
     arm: str
     lift_m: float
+    hold_px: tuple[float, float] | None = None  # where the other arm picks up the strand it holds during the carry
+    hold_lift_m: float | None = None
 
 
 def record_action(
@@ -38,25 +40,33 @@ def record_action(
     arm: str,
     lift_m: float,
     crossings: int,
+    hold_px=None,
+    hold_lift_m: float | None = None,
 ) -> DemonstrationAction:
-    """The demonstration action of picking at `pick_px` and placing at `place_px` on this trace (`crossings` seen on it)."""
+    """The demonstration action of picking at `pick_px` and placing at `place_px` on this trace (`crossings` seen on it).
+
+    With `hold_px`, the other arm held the strand there `hold_lift_m` up while the pick was carried under it.
+    """
     trace, visits_px = _trace_and_visits(trace_px, crossing_positions, px_per_m)
     pick, place = _pixel(pick_px, "pick_px"), _pixel(place_px, "place_px")
     arc_px = project_onto_trace(trace, pick)[1]
-    interval = int(np.searchsorted(visits_px, arc_px, side="right"))
-    bounds = np.concatenate([[0.0], visits_px, [arc_lengths_px(trace)[-1]]])
-    start, end = bounds[interval], bounds[interval + 1]
-    fraction = float(np.clip((arc_px - start) / (end - start), 0.0, 1.0)) if end > start else 0.0
     at_px = point_at_arc(trace, arc_lengths_px(trace), arc_px)
     along, across = _frame(trace, arc_px)
     moved_px = place - at_px
+    hold = None
+    if hold_px is not None:
+        if hold_lift_m is None:
+            raise ValueError("a held strand needs hold_lift_m, how high it was held")
+        hold_arc_px = project_onto_trace(trace, _pixel(hold_px, "hold_px"))[1]
+        hold = HeldStrand(_trace_position(trace, visits_px, hold_arc_px, px_per_m), float(hold_lift_m))
     return DemonstrationAction(
-        pick=TracePosition(arc_m=float(arc_px / px_per_m), interval=interval, fraction=fraction),
+        pick=_trace_position(trace, visits_px, arc_px, px_per_m),
         along_m=float(moved_px @ along / px_per_m),
         across_m=float(moved_px @ across / px_per_m),
         lift_m=float(lift_m),
         arm=arm,
         crossings_before=int(crossings),
+        hold=hold,
     )
 
 
@@ -66,30 +76,46 @@ def map_action(trace_px, crossing_positions, action: DemonstrationAction, *, px_
     Raises ValueError where the trace cannot hold the pick: fewer crossing visits than the
     interval it lies in, or shorter than its arc length.
     """
+    if by not in ("fraction", "arc_length"):
+        raise ValueError(f"by must be 'fraction' or 'arc_length', got {by!r}")
     trace, visits_px = _trace_and_visits(trace_px, crossing_positions, px_per_m)
     arc = arc_lengths_px(trace)
-    if by == "fraction":
-        interval = action.pick.interval
-        if interval > len(visits_px):
-            raise ValueError(f"the pick lies after crossing visit {interval}, but the trace has {len(visits_px)} visits")
-        bounds = np.concatenate([[0.0], visits_px, [arc[-1]]])
-        arc_px = bounds[interval] + action.pick.fraction * (bounds[interval + 1] - bounds[interval])
-    elif by == "arc_length":
-        arc_px = action.pick.arc_m * px_per_m
-        if arc_px > arc[-1]:
-            raise ValueError(f"the pick lies {action.pick.arc_m:.3f} m along the cable, but the trace is {arc[-1] / px_per_m:.3f} m long")
-    else:
-        raise ValueError(f"by must be 'fraction' or 'arc_length', got {by!r}")
+    arc_px = _arc_on(arc, visits_px, action.pick, px_per_m, by, "pick")
     pick = point_at_arc(trace, arc, arc_px)
     along, across = _frame(trace, arc_px)
     place = pick + (action.along_m * along + action.across_m * across) * px_per_m
+    hold = None if action.hold is None else point_at_arc(trace, arc, _arc_on(arc, visits_px, action.hold.at, px_per_m, by, "held strand"))
     return MappedAction(
         pick_px=(float(pick[0]), float(pick[1])),
         place_px=(float(place[0]), float(place[1])),
         pick_arc_m=float(arc_px / px_per_m),
         arm=action.arm,
         lift_m=action.lift_m,
+        hold_px=None if hold is None else (float(hold[0]), float(hold[1])),
+        hold_lift_m=None if action.hold is None else action.hold.lift_m,
     )
+
+
+def _trace_position(trace: np.ndarray, visits_px: np.ndarray, arc_px: float, px_per_m: float) -> TracePosition:
+    interval = int(np.searchsorted(visits_px, arc_px, side="right"))
+    bounds = np.concatenate([[0.0], visits_px, [arc_lengths_px(trace)[-1]]])
+    start, end = bounds[interval], bounds[interval + 1]
+    fraction = float(np.clip((arc_px - start) / (end - start), 0.0, 1.0)) if end > start else 0.0
+    return TracePosition(arc_m=float(arc_px / px_per_m), interval=interval, fraction=fraction)
+
+
+def _arc_on(arc: np.ndarray, visits_px: np.ndarray, position: TracePosition, px_per_m: float, by: str, what: str) -> float:
+    """Arc length (px) of `position` on this trace, found `by` fraction between crossing visits or by arc length."""
+    if by == "fraction":
+        interval = position.interval
+        if interval > len(visits_px):
+            raise ValueError(f"the {what} lies after crossing visit {interval}, but the trace has {len(visits_px)} visits")
+        bounds = np.concatenate([[0.0], visits_px, [arc[-1]]])
+        return float(bounds[interval] + position.fraction * (bounds[interval + 1] - bounds[interval]))
+    arc_px = position.arc_m * px_per_m
+    if arc_px > arc[-1]:
+        raise ValueError(f"the {what} lies {position.arc_m:.3f} m along the cable, but the trace is {arc[-1] / px_per_m:.3f} m long")
+    return float(arc_px)
 
 
 def crossing_arcs_px(trace_px, crossing_positions) -> np.ndarray:

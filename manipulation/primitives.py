@@ -10,6 +10,8 @@ motion, lowers the cable, opens, retreats upward and homes, so the next picture 
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
 from config import RobotConfig
@@ -114,6 +116,7 @@ def plan_cage_pinch_dilation(
             Waypoint((at("pinch", 0.0, np.zeros(2)), at("cage", 0.0, np.zeros(2))), "lift"),
             *pull,
             *_put_down_steps(workspace, robot_config, ends),
+            Home(),
         )
         parameters = {
             "pinch_arm": arms["pinch"],
@@ -188,6 +191,7 @@ def plan_endpoint_separation(
         ),
         Waypoint(tuple(_target(arm, spread[arm], height_m, by_arm[arm].yaw_rad) for arm in ARMS), "pull apart and up"),
         *_put_down_steps(workspace, robot_config, [(arm, spread[arm], by_arm[arm].yaw_rad) for arm in ARMS]),
+        Home(),
     )
     parameters = {
         "half_span_m": half_span_m,
@@ -233,6 +237,7 @@ def plan_exposure(
         Waypoint((_target(arm, start, LOW_LIFT_M, pick.yaw_rad),), "lift"),
         Waypoint((_target(arm, end, LOW_LIFT_M, pick.yaw_rad),), "drag toward centre"),
         *_put_down_steps(workspace, robot_config, [(arm, end, pick.yaw_rad)]),
+        Home(),
     )
     return _checked(Plan("exposure", steps, workspace, robot_config, {"arm": arm, "pull_m": pull_m, "grasp_m": pick.position_m}))
 
@@ -309,6 +314,7 @@ def _low_shift(
         Waypoint((_target(arm, start, LOW_LIFT_M, pick.yaw_rad),), "lift"),
         Waypoint((_target(arm, start + offset_m, LOW_LIFT_M, pick.yaw_rad),), "shift"),
         *_put_down_steps(workspace, robot_config, [(arm, start + offset_m, pick.yaw_rad)]),
+        Home(),
     )
     parameters = {"arm": arm, "offset_m": (float(offset_m[0]), float(offset_m[1])), "grasp_m": pick.position_m, **parameters}
     return _checked(Plan("perturbation", steps, workspace, robot_config, parameters))
@@ -323,9 +329,18 @@ def plan_pick_and_place(
     robot_config: RobotConfig,
     arm: Arm | None = None,
     trace_px: np.ndarray | None = None,
+    hold_px=None,
+    hold_lift_m: float | None = None,
 ) -> Plan | PlanFailure:
-    """Pinch the cable at one pixel and put it down at another (knot tying from demonstrations)."""
-    pick = _grasp(observation, workspace, pick_px, None if trace_px is None else as_trace(trace_px))
+    """Pinch the cable at one pixel and put it down at another (knot tying from demonstrations).
+
+    With `hold_px`, the other arm first pinches the strand there and holds it `hold_lift_m` up
+    while the pick is carried under it at `robot_config.lift_height_m`, then lays it back on
+    top: a pass under a strand, which a pick-and-place alone cannot make. Both grasps close
+    before anything lifts, so each lands where the picture showed its cable.
+    """
+    trace = None if trace_px is None else as_trace(trace_px)
+    pick = _grasp(observation, workspace, pick_px, trace)
     if isinstance(pick, PlanFailure):
         return pick
     place_xy_px = np.asarray(place_px, dtype=float)
@@ -337,12 +352,37 @@ def plan_pick_and_place(
     elif arm not in ARMS:
         raise ValueError(f"arm must be one of {ARMS} or None, got {arm!r}")
     lift_z = _lift_z(workspace, robot_config, pick)
-    steps = (
-        *_pick_steps(workspace, robot_config, [(arm, pick, GraspMode.PINCH)]),
-        Waypoint((_target(arm, place_m[:2], lift_z, pick.yaw_rad),), "carry"),
-        *_put_down_steps(workspace, robot_config, [(arm, place_m[:2], pick.yaw_rad)]),
-    )
     parameters = {"arm": arm, "grasp_m": pick.position_m, "place_m": tuple(float(v) for v in place_m[:2])}
+    if hold_px is None:
+        steps = (
+            *_pick_steps(workspace, robot_config, [(arm, pick, GraspMode.PINCH)]),
+            Waypoint((_target(arm, place_m[:2], lift_z, pick.yaw_rad),), "carry"),
+            *_put_down_steps(workspace, robot_config, [(arm, place_m[:2], pick.yaw_rad)]),
+            Home(),
+        )
+        return _checked(Plan("pick_and_place", steps, workspace, robot_config, parameters))
+    if hold_lift_m is None or not hold_lift_m > 0:
+        raise ValueError(f"a held strand needs a positive hold_lift_m, got {hold_lift_m!r}")
+    hold = _grasp(observation, workspace, hold_px, trace)
+    if isinstance(hold, PlanFailure):
+        return PlanFailure(hold.reason, f"the held strand: {hold.message}")
+    hold_arm = next(other for other in ARMS if other != arm)
+    above = replace(robot_config, lift_height_m=hold_lift_m)  # approach and retreat above the held strand's height
+    steps = (
+        *_pick_steps(workspace, above, [(hold_arm, hold, GraspMode.PINCH), (arm, pick, GraspMode.PINCH)]),
+        Waypoint(
+            (
+                _target(hold_arm, hold.position_m[:2], _lift_z(workspace, above, hold), hold.yaw_rad),
+                _target(arm, pick.position_m[:2], lift_z, pick.yaw_rad),
+            ),
+            "hold strand up",
+        ),
+        Waypoint((_target(arm, place_m[:2], lift_z, pick.yaw_rad),), "carry under"),
+        *_put_down_steps(workspace, above, [(arm, place_m[:2], pick.yaw_rad)]),
+        *_put_down_steps(workspace, above, [(hold_arm, hold.position_m[:2], hold.yaw_rad)]),
+        Home(),
+    )
+    parameters |= {"hold_arm": hold_arm, "hold_m": hold.position_m, "hold_lift_m": float(hold_lift_m)}
     return _checked(Plan("pick_and_place", steps, workspace, robot_config, parameters))
 
 
@@ -442,13 +482,12 @@ def _pick_steps(workspace: Workspace, robot_config: RobotConfig, picks: list[tup
 
 
 def _put_down_steps(workspace: Workspace, robot_config: RobotConfig, places: list[tuple[Arm, np.ndarray, float]]) -> tuple[Step, ...]:
-    """Lower to just over the table, open, retreat straight up, go home."""
+    """Lower to just over the table, open, retreat straight up (the plan then goes home)."""
     retreat_z = min(PLACE_HEIGHT_M + robot_config.lift_height_m, workspace.max_height_m)
     return (
         Waypoint(tuple(_target(arm, xy, PLACE_HEIGHT_M, yaw) for arm, xy, yaw in places), "lower"),
         *(Release(arm) for arm, _, _ in places),
         Waypoint(tuple(_target(arm, xy, retreat_z, yaw) for arm, xy, yaw in places), "retreat"),
-        Home(),
     )
 
 

@@ -236,16 +236,22 @@ class MapAction(JobBehaviour):
             pick_px=list(mapped.pick_px),
             place_px=list(mapped.place_px),
             arm=mapped.arm,
+            hold_px=None if mapped.hold_px is None else list(mapped.hold_px),
         )
         pick, place = (f"({x:.0f}, {y:.0f})" for x, y in (mapped.pick_px, mapped.place_px))
+        under = "" if mapped.hold_px is None else f" under the strand held up at ({mapped.hold_px[0]:.0f}, {mapped.hold_px[1]:.0f})"
         self.feedback_message = (
-            f"action {step + 1} of {count}, {mapped.arm} arm: pick {pick} {mapped.pick_arc_m:.2f} m along, place {place}"
+            f"action {step + 1} of {count}, {mapped.arm} arm: pick {pick} {mapped.pick_arc_m:.2f} m along, place {place}{under}"
         )
         return Status.SUCCESS
 
 
 class PickAndPlace(ManipulationAction):
-    """Grasp at the mapped pick, lift, carry, lower at the mapped place, release: what lands there lies on top."""
+    """Grasp at the mapped pick, lift, carry, lower at the mapped place, release: what lands there lies on top.
+
+    Where the action holds a strand, the other arm holds it up during the carry and lays it back
+    over what passed under it.
+    """
 
     reads = (keys.OBSERVATION, keys.STATE, MAPPED_ACTION)
     primitive = "pick_and_place"

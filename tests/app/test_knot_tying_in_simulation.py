@@ -26,7 +26,7 @@ def _config(tmp_path, demonstration: str):
 @pytest.mark.parametrize(
     "contents, named",
     [
-        ("format: handloom-demonstration/2\n", "field 'format': expected 'handloom-demonstration/1'"),
+        ("format: handloom-demonstration/3\n", "field 'format': expected one of ['handloom-demonstration/1', 'handloom-demonstration/2']"),
         ("format: [unclosed\n", "field '<file>': expected valid YAML"),
         (None, "field '<file>': expected a readable demonstration file"),
     ],
@@ -81,17 +81,19 @@ def test_the_wiring_maps_an_action_in_the_cameras_scale_and_refuses_one_off_the_
     assert (refused.value.kind.value, refused.value.code) == ("precondition", "action_not_on_trace")
 
 
-def test_a_pick_and_place_is_planned_with_the_demonstrated_arm_and_lift(monkeypatch):
+def test_a_pick_and_place_is_planned_with_the_demonstrated_arm_lift_and_held_strand(monkeypatch):
     import manipulation
     from manipulation import PlanFailure
+    from manipulation.demonstration_mapping import MappedAction
 
     seen = {}
     monkeypatch.setattr(manipulation, "plan_pick_and_place", lambda *a, **kw: seen.update(kw) or PlanFailure("no_clearance", "stub"))
     config = load_config()
     state = _straight_state()
-    mapped = SimpleNamespace(pick_px=(120.0, 240.0), place_px=(300.0, 300.0), arm="left", lift_m=0.12)
+    mapped = MappedAction((120.0, 240.0), (300.0, 300.0), 0.05, "left", 0.12, hold_px=(200.0, 240.0), hold_lift_m=0.09)
     with pytest.raises(JobFailed):
         _manipulation(config).pick_and_place(None, state, mapped, threading.Event())
     assert (seen["pick_px"], seen["place_px"], seen["arm"]) == (mapped.pick_px, mapped.place_px, "left")
+    assert (seen["hold_px"], seen["hold_lift_m"]) == ((200.0, 240.0), 0.09)
     assert seen["robot_config"].lift_height_m == 0.12 and seen["robot_config"].reach_m == config.robot.reach_m
     assert seen["trace_px"] is state.trace.points

@@ -178,9 +178,18 @@ class RecordingManipulation:
 
     def map_action(self, state, action, *, by):
         self.mapped.append((action, by))
+        from manipulation.demonstration_mapping import MappedAction
+
         arc = action.pick.arc_m
-        return SimpleNamespace(
-            pick_px=(arc, 1.0), place_px=(arc + action.along_m, 1.0 + action.across_m), pick_arc_m=arc, arm=action.arm, lift_m=action.lift_m
+        hold = None if action.hold is None else (action.hold.at.arc_m, 1.0)
+        return MappedAction(
+            pick_px=(arc, 1.0),
+            place_px=(arc + action.along_m, 1.0 + action.across_m),
+            pick_arc_m=arc,
+            arm=action.arm,
+            lift_m=action.lift_m,
+            hold_px=hold,
+            hold_lift_m=None if action.hold is None else action.hold.lift_m,
         )
 
     def pick_and_place(self, observation, state, mapped, cancel):

@@ -13,6 +13,7 @@ from config import load_config
 from hardware.sim.ground_truth import ground_truth
 from hardware.sim.scenes import (
     TEMPLATES,
+    TIER_SPECS,
     TIERS,
     VARIATIONS,
     Bend,
@@ -25,7 +26,7 @@ from hardware.sim.scenes import (
 from hardware.sim.scenes.checks import closure_name, joined_name, self_crossings
 from hardware.sim.scenes.curves import chain_crossings
 from hardware.sim.scenes.templates import geometry
-from hardware.sim.scenes.tiers import MULTI_CABLE_LENGTH_M
+from hardware.sim.scenes.tiers import DISTRACTOR_LENGTH_M, MULTI_CABLE_LENGTH_M, TYING_CABLE_LENGTH_M
 from hardware.workspace import Workspace
 from perception.topology import analyze, close_over, gauss_code_from_polyline, pd_code
 
@@ -97,11 +98,11 @@ def test_fake_templates_fool_the_paper_rule_as_documented(key):
 
 
 def test_tiers_are_the_papers():
-    assert TIERS == ("D1", "D2", "D3", "C1", "C2", "C3", "A1", "A2", "A3")
+    assert TIERS == ("D1", "D2", "D3", "C1", "C2", "C3", "A1", "A2", "A3", "B1", "B2", "B3")
 
 
 def test_unknown_tier_names_it_and_lists_the_known_ones():
-    with pytest.raises(ValueError, match=r"'Z9'.*D1, D2, D3, C1, C2, C3, A1, A2, A3"):
+    with pytest.raises(ValueError, match=r"'Z9'.*D1, D2, D3, C1, C2, C3, A1, A2, A3, B1, B2, B3"):
         generate_scene("Z9", 0, CONFIG)
 
 
@@ -122,13 +123,16 @@ def test_same_seed_same_scene_different_seed_different_scene(tier):
 @pytest.mark.parametrize("tier", TIERS)
 def test_laid_out_scene_has_its_knot_types_and_lies_on_the_table(tier):
     s = scene(tier)
-    multi = tier.startswith("A")
-    assert len(s.cables_m) == (3 if multi else 1) == len(s.expected) == len(s.adapter_ends)
+    multi, tying = tier.startswith("A"), tier.startswith("B")
+    count = 3 if multi else 1 + TIER_SPECS[tier].distractors
+    assert len(s.cables_m) == count == len(s.expected) == len(s.adapter_ends)
     assert [closure_name(c, WORKSPACE) for c in s.cables_m] == list(s.expected)
     for bend in s.bends:
         assert joined_name(list(s.cables_m), bend, WORKSPACE) == bend.joined
-    length = MULTI_CABLE_LENGTH_M if multi else CONFIG.cable.length_m
-    for chain in s.cables_m:
+    lengths = [MULTI_CABLE_LENGTH_M if multi else CONFIG.cable.length_m] * count
+    if tying:
+        lengths = [TYING_CABLE_LENGTH_M] + [DISTRACTOR_LENGTH_M] * (count - 1)
+    for chain, length in zip(s.cables_m, lengths):
         chords = np.linalg.norm(np.diff(chain, axis=0), axis=1)
         assert chain.shape == (s.segments + 1, 3)
         assert np.ptp(chords) < 1e-6 and chords[0] > 2 * RADIUS_M
@@ -137,7 +141,21 @@ def test_laid_out_scene_has_its_knot_types_and_lies_on_the_table(tier):
         half = np.array(CONFIG.sim.table_size_m) / 2
         assert np.all(np.abs(chain[:, :2]) < half)
     ends_in_view = [WORKSPACE.in_visible_area(c[k]) for c in s.cables_m for k in (0, -1)]
-    assert all(ends_in_view) if multi else any(ends_in_view)
+    assert all(ends_in_view) if multi or tying else any(ends_in_view)
+
+
+def test_b_tiers_lay_the_cable_to_tie_with_its_adapter_and_distractors_beside_it():
+    for tier in ("B1", "B2", "B3"):
+        for seed in (0, 1, 2):
+            s = scene(tier, seed)
+            assert s.adapter_ends == (0,) + (None,) * TIER_SPECS[tier].distractors
+            assert s.radius_profiles_m[0][0] > RADIUS_M and s.radius_profiles_m[0][-1] == pytest.approx(RADIUS_M)
+            target = s.cables_m[0]
+            assert target[-1, 0] > target[0, 0]  # the free end to the right, as demonstrations are shown
+            for other in s.cables_m[1:]:
+                gap = np.linalg.norm(target[:, None, :2] - other[None, :, :2], axis=2).min()
+                assert gap > 0.05  # loose beside it, never touching or crossing it
+    assert not np.allclose(scene("B1", 0).cables_m[0], scene("B1", 1).cables_m[0])
 
 
 @pytest.mark.parametrize("tier", TIERS)

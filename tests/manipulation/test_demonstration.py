@@ -9,6 +9,7 @@ from manipulation.demonstration import (
     Demonstration,
     DemonstrationAction,
     DemonstrationError,
+    HeldStrand,
     TracePosition,
     load_demonstration,
     save_demonstration,
@@ -25,9 +26,9 @@ def _demo() -> Demonstration:
         final_crossings=1,
         actions=(
             DemonstrationAction(TracePosition(0.05, 0, 0.1), 0.2, -0.1, 0.05, "left", 0),
-            DemonstrationAction(TracePosition(0.3, 1, 0.5), -0.05, 0.15, 0.08, "right", 1),
+            DemonstrationAction(TracePosition(0.3, 1, 0.5), -0.05, 0.15, 0.08, "right", 1, HeldStrand(TracePosition(0.4, 2, 0.25), 0.09)),
         ),
-        description="two moves",
+        description="two moves, the second under a held strand",
     )
 
 
@@ -51,6 +52,7 @@ def _raw() -> dict:
                 "pick": {"arc_m": 0.3, "interval": 1, "fraction": 0.5},
                 "displacement": {"along_m": -0.05, "across_m": 0.15},
                 "lift_m": 0.08,
+                "hold": {"arc_m": 0.4, "interval": 2, "fraction": 0.25, "lift_m": 0.09},
             },
         ],
     }
@@ -59,8 +61,21 @@ def _raw() -> dict:
 def test_a_saved_demonstration_loads_back_equal(tmp_path):
     path = tmp_path / "demo.yaml"
     save_demonstration(_demo(), path)
-    assert yaml.safe_load(path.read_text())["format"] == "handloom-demonstration/1"
+    assert yaml.safe_load(path.read_text())["format"] == "handloom-demonstration/2"
     assert load_demonstration(path) == _demo()
+
+
+def test_a_version_1_file_still_loads_and_may_not_hold_a_strand(tmp_path):
+    raw = _raw()
+    raw["format"] = "handloom-demonstration/1"
+    del raw["actions"][1]["hold"]
+    path = tmp_path / "v1.yaml"
+    path.write_text(yaml.safe_dump(raw, sort_keys=False))
+    assert [a.hold for a in load_demonstration(path).actions] == [None, None]
+    raw["actions"][1]["hold"] = _raw()["actions"][1]["hold"]
+    path.write_text(yaml.safe_dump(raw, sort_keys=False))
+    with pytest.raises(DemonstrationError, match="action 1, field 'hold': expected a known field"):
+        load_demonstration(path)
     assert [_demo().crossings_before(step) for step in range(3)] == [0, 1, 1]  # each action's, then the final count
 
 
@@ -88,7 +103,10 @@ _DELETE = object()
         (("actions", 1, "pick", "arc_m"), "far", 1, "pick.arc_m", "a number"),
         (("actions", 0, "crossings_before"), 1.5, 0, "crossings_before", "an integer"),
         (("actions", 0, "displacement"), [0.1, 0.2], 0, "displacement", "a mapping"),
-        (("format",), "handloom-demonstration/2", None, "format", "handloom-demonstration/1"),
+        (("format",), "handloom-demonstration/3", None, "format", "['handloom-demonstration/1', 'handloom-demonstration/2']"),
+        (("actions", 1, "hold", "lift_m"), 0.9, 1, "hold.lift_m", "[0.01, 0.4]"),
+        (("actions", 1, "hold", "interval"), 3, 1, "hold.interval", "[0, 2]"),
+        (("actions", 1, "hold"), 0.4, 1, "hold", "a mapping"),
         (("format",), _DELETE, None, "format", "missing"),
         (("actions", 1, "pick", "fraction"), 1.5, 1, "pick.fraction", "[0.0, 1.0]"),
         (("actions", 0, "lift_m"), 0.0, 0, "lift_m", "[0.01, 0.4]"),
@@ -194,6 +212,52 @@ def test_on_a_shifted_and_rotated_trace_the_mapped_points_move_with_it(by):
     np.testing.assert_allclose(mapped.place_px, _rotate(place[None], angle, shift=shift)[0], atol=1e-6)
     unmoved = map_action(trace, positions, action, px_per_m=PX_PER_M, by=by)
     assert np.linalg.norm(np.subtract(mapped.place_px, unmoved.place_px)) > 50  # it did move
+
+
+@pytest.mark.parametrize("by", ["fraction", "arc_length"])
+def test_a_held_strand_moves_with_the_trace_as_the_pick_does(by):
+    trace, positions = _loop_trace()
+    action = record_action(
+        trace,
+        positions,
+        trace[10],
+        (300.0, 250.0),
+        px_per_m=PX_PER_M,
+        arm="right",
+        lift_m=0.011,
+        crossings=1,
+        hold_px=trace[170],
+        hold_lift_m=0.09,
+    )
+    assert (action.hold.at.interval, action.hold.lift_m) == (1, 0.09)
+    angle, shift = -0.4, (10.0, 25.0)
+    mapped = map_action(_rotate(trace, angle, shift=shift), positions, action, px_per_m=PX_PER_M, by=by)
+    np.testing.assert_allclose(mapped.hold_px, _rotate(trace[170][None], angle, shift=shift)[0], atol=1e-6)
+    assert mapped.hold_lift_m == 0.09
+    plain = record_action(trace, positions, trace[10], trace[10], px_per_m=PX_PER_M, arm="left", lift_m=0.05, crossings=1)
+    assert map_action(trace, positions, plain, px_per_m=PX_PER_M, by=by).hold_px is None
+
+
+def test_a_held_strand_the_trace_cannot_hold_is_refused_naming_it():
+    trace, positions = _loop_trace()
+    action = record_action(
+        trace,
+        positions,
+        trace[10],
+        (300.0, 250.0),
+        px_per_m=PX_PER_M,
+        arm="right",
+        lift_m=0.011,
+        crossings=1,
+        hold_px=trace[170],
+        hold_lift_m=0.09,
+    )
+    with pytest.raises(ValueError, match="held strand lies after crossing visit 1, but the trace has 0 visits"):
+        map_action(trace, [], action, px_per_m=PX_PER_M, by="fraction")
+    with pytest.raises(ValueError, match="held strand lies .* m along the cable, but the trace is"):
+        map_action(trace[:120], positions[:0], action, px_per_m=PX_PER_M, by="arc_length")
+    with pytest.raises(ValueError, match="needs hold_lift_m"):
+        record_action(trace, positions, trace[10], trace[10], px_per_m=PX_PER_M, arm="right", lift_m=0.05, crossings=1, hold_px=trace[170])
 
 
 def test_by_fraction_follows_the_crossings_by_arc_length_the_cable():

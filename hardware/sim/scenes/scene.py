@@ -18,10 +18,26 @@ from hardware.sim.scenes.curves import arc_lengths, chain_crossings, end_directi
 from hardware.sim.scenes.layout import DenseCable, LayoutFailed, Shape, dense_cable, disc, in_series, knot_shape, place, vertex_chains
 from hardware.sim.scenes.tails import TailRules, grow_tail
 from hardware.sim.scenes.templates import template
-from hardware.sim.scenes.tiers import D1_KNOTS, D2_KNOTS, MULTI_CABLE_COUNT, MULTI_CABLE_LENGTH_M, TierSpec, connected_sum_name, tier_spec
+from hardware.sim.scenes.tiers import (
+    D1_KNOTS,
+    D2_KNOTS,
+    DISTRACTOR_LENGTH_M,
+    MULTI_CABLE_COUNT,
+    MULTI_CABLE_LENGTH_M,
+    TYING_CABLE_LENGTH_M,
+    TierSpec,
+    connected_sum_name,
+    tier_spec,
+)
 from hardware.workspace import Workspace
 
 MAX_DRAWS = 40
+TYING_SEGMENTS = 60  # 1.5 cm chords on the 0.9 m cable, as the knot-tying demonstrations were found with
+TYING_CENTRE_M = ((-0.03, 0.0), (-0.07, -0.03))  # x and y ranges of the cable's middle: its moves stay in view
+TYING_TURN_RAD = 0.25  # turned up to this either way
+TYING_CURVATURE_PER_M = 0.3  # bent up to this either way (3 cm of sag over the cable)
+DISTRACTOR_Y_M = ((-0.31, -0.27), (0.29, 0.32))  # below, then above the cable to tie
+DISTRACTOR_TURN_RAD = 0.05
 TAIL_TRIES = 6
 MAX_SEGMENTS = 400  # the config's upper bound on cable.segments
 MIN_CHORD_DIAMETERS = 1.1  # the simulator needs chords longer than the cable's diameter
@@ -103,6 +119,8 @@ def generate_scene(tier: str, seed: int, config: AppConfig) -> Scene:
 
 
 def _draw(spec: TierSpec, seed: int, config: AppConfig, workspace: Workspace, rng: np.random.Generator) -> Scene:
+    if spec.layout == "tying":
+        return _tying_scene(spec, seed, config, rng)
     visible = _rectangle(config.workspace.visible_size_m, 0.0)
     plan = _plan(spec, config, rng, visible)
     shapes, cables = plan.shapes, plan.cables
@@ -345,6 +363,46 @@ def _segments(shapes: list[Shape], cables, config: AppConfig) -> int:
     needed = int(np.ceil(longest * CHORD_PER_VISIT_GAP / min(gaps))) if gaps else 0
     cap = min(MAX_SEGMENTS, int(shortest / (MIN_CHORD_DIAMETERS * 2 * config.cable.radius_m)))
     return int(max(min(needed, cap), config.cable.segments))
+
+
+def _tying_scene(spec: TierSpec, seed: int, config: AppConfig, rng: np.random.Generator) -> Scene:
+    """The B tiers: the cable to tie where the seed puts it, and loose distractors above and below."""
+    centre = (rng.uniform(*TYING_CENTRE_M[0]), rng.uniform(*TYING_CENTRE_M[1]))
+    turn, curvature = rng.uniform(-TYING_TURN_RAD, TYING_TURN_RAD), rng.uniform(-TYING_CURVATURE_PER_M, TYING_CURVATURE_PER_M)
+    distractors = [
+        ((rng.uniform(-0.05, 0.05), rng.uniform(*DISTRACTOR_Y_M[k])), rng.uniform(-DISTRACTOR_TURN_RAD, DISTRACTOR_TURN_RAD))
+        for k in range(spec.distractors)
+    ]
+    return tying_scene(spec, seed, config, centre, turn, curvature, distractors)
+
+
+def tying_scene(
+    spec: TierSpec, seed: int, config: AppConfig, centre_m, turn_rad: float, curvature_per_m: float, distractors: list
+) -> Scene:
+    """A knot-tying scene laid out as given: the cable to tie (adapter at vertex 0, free end last) and
+    straight distractors, each `((x, y) middle, turn)`. Demonstrations are recorded on one such scene."""
+    radius = config.cable.radius_m
+    chains = [_arc_chain(np.asarray(centre_m, dtype=float), TYING_CABLE_LENGTH_M, turn_rad, curvature_per_m, radius)]
+    chains += [_arc_chain(np.asarray(middle, dtype=float), DISTRACTOR_LENGTH_M, turn, 0.0, radius) for middle, turn in distractors]
+    for array in chains:
+        array.setflags(write=False)
+    others = (None,) * len(distractors)
+    description = (
+        f"{spec.name} seed {seed}: {spec.summary}; a {TYING_CABLE_LENGTH_M} m cable turned {np.degrees(turn_rad):.0f} deg, "
+        f"bent {curvature_per_m:.2f} /m, middle at ({centre_m[0]:.2f}, {centre_m[1]:.2f}) m; {TYING_SEGMENTS} segments"
+    )
+    profiles = (_adapter_profile(chains[0], 0, radius),) + others
+    return Scene(spec.name, seed, tuple(chains), ("0_1",) * len(chains), (), (0,) + others, profiles, description, TYING_SEGMENTS)
+
+
+def _arc_chain(middle_m: np.ndarray, length_m: float, turn_rad: float, curvature_per_m: float, radius_m: float) -> np.ndarray:
+    """A circular arc of `length_m` through `middle_m`, heading `turn_rad` from +x there, as TYING_SEGMENTS equal chords on the table."""
+    s = np.linspace(-length_m / 2, length_m / 2, TYING_SEGMENTS + 1)
+    heading = turn_rad + curvature_per_m * s
+    step = length_m / TYING_SEGMENTS
+    xy = np.cumsum(np.column_stack([np.cos(heading), np.sin(heading)]) * step, axis=0)
+    xy -= xy[TYING_SEGMENTS // 2] - middle_m
+    return np.column_stack([xy, np.full(len(xy), radius_m)])
 
 
 def _adapter_profile(chain: np.ndarray, end: int, radius_m: float) -> np.ndarray:

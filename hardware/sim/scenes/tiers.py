@@ -14,6 +14,10 @@ re-enters it); cables are dropped one after another, so a later cable lies on to
 cross. A1 no knots; A2 one knot per cable (the six, 8-12 cm across: the paper says 5-10 cm; three
 dense knots rarely all fit the simulator's resolution, see C2); A3 a two-cable bend (square knot,
 sheet bend, carrick bend, 8-12 cm) joining two cables, and a single knot (as A2) on the third.
+B (knot tying): one 0.9 m cable lying nearly straight across the middle of the view, an adapter at
+its left end, its free end to the right, turned, shifted and bent a little by seed (a new
+configuration for each replay of a demonstration); B1 alone, B2 and B3 with one and two 0.7 m
+distractor cables lying loose above and below it, clear of the moves a demonstration makes.
 """
 
 from __future__ import annotations
@@ -35,6 +39,8 @@ BENDS = ("square_knot", "sheet_bend", "carrick_bend")
 
 MULTI_CABLE_COUNT = 3
 MULTI_CABLE_LENGTH_M = 1.5
+TYING_CABLE_LENGTH_M = 0.9
+DISTRACTOR_LENGTH_M = 0.7
 
 
 @dataclass(frozen=True)
@@ -47,6 +53,7 @@ class TierSpec:
     size_m: tuple[float, float]
     crossings: tuple[int, int] | None  # [low, high) total crossings of the single cable, checked after settling
     summary: str
+    distractors: int = 0  # B tiers: loose cables beside the one to tie
 
 
 TIER_SPECS: dict[str, TierSpec] = {
@@ -59,8 +66,11 @@ TIER_SPECS: dict[str, TierSpec] = {
     "A1": TierSpec("A1", "multi_none", (), (0.0, 0.0), None, "three cables with adapters, no knots"),
     "A2": TierSpec("A2", "multi_single", SINGLE_KNOTS, (0.08, 0.12), None, "three cables with adapters, one knot each"),
     "A3": TierSpec("A3", "multi_bend", BENDS, (0.08, 0.12), None, "a two-cable bend and a knot on the third cable"),
+    "B1": TierSpec("B1", "tying", (), (0.0, 0.0), None, "a straight cable with an adapter, to tie a knot in"),
+    "B2": TierSpec("B2", "tying", (), (0.0, 0.0), None, "a straight cable with an adapter and one distractor cable", 1),
+    "B3": TierSpec("B3", "tying", (), (0.0, 0.0), None, "a straight cable with an adapter and two distractor cables", 2),
 }
-TIERS: tuple[str, ...] = ("D1", "D2", "D3", "C1", "C2", "C3", "A1", "A2", "A3")
+TIERS: tuple[str, ...] = ("D1", "D2", "D3", "C1", "C2", "C3", "A1", "A2", "A3", "B1", "B2", "B3")
 
 
 def tier_spec(tier: str) -> TierSpec:
