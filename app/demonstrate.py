@@ -24,6 +24,7 @@ import numpy as np
 
 from config import load_config
 
+PRESET = Path(__file__).resolve().parents[1] / "config" / "presets" / "tasks" / "tie-knot.yaml"
 TEACHING_MIDDLE_M = (0.0, -0.05)
 REPLAY_BY = "fraction"  # the loop moves pick at the free end, the pass under at a share of the loop: both found by fraction
 
@@ -85,7 +86,7 @@ def record(script: str, out: Path, printer=print) -> int:
     from manipulation.demonstration_mapping import record_action
 
     knot, moves = SCRIPTS[script]
-    config = load_config("config/presets/tie-knot.yaml")
+    config = load_config(PRESET)
     scene = tying_scene(TIER_SPECS["B1"], 0, config, TEACHING_MIDDLE_M, 0.0, 0.0, [])
     sim = make_sim_backend(scene_config(scene, config), build_scene_world(scene, config))
     backend = backend_from_sim(sim)

@@ -2,7 +2,7 @@
 
     .venv/bin/python benchmarks/knot_tying.py --tiers B1 B2 B3 --seeds $(seq 1000 1014) --workers 2
 
-Each trial is one `tie-knot` session (`config/presets/tie-knot.yaml`) on a B scene: B1 the cable
+Each trial is one `tie-knot` session (`config/presets/tasks/tie-knot.yaml`) on a B scene: B1 the cable
 alone, B2 and B3 with one and two distractor cables. A trial succeeds when the simulator's ground
 truth shows the demonstrated knot on the cable at the end, whatever the tree concluded; a tree
 that says it replayed the demonstration while the knot is not there is a false success. Trials
@@ -26,7 +26,7 @@ from benchmarks.sweep import JobError, run_sweep  # noqa: E402
 from benchmarks.untangling import this_code, this_machine  # noqa: E402
 
 RESULTS = Path(__file__).resolve().parent / "results"
-PRESET = Path(__file__).resolve().parents[1] / "config" / "presets" / "tie-knot.yaml"
+PRESET = Path(__file__).resolve().parents[1] / "config" / "presets" / "tasks" / "tie-knot.yaml"
 TIERS = ("B1", "B2", "B3")
 PAPER = {"B1": "5/5", "B2": "4/5", "B3": "3/5"}  # HANDLOOM on the real YuMi, 0-2 distractors
 
