@@ -20,6 +20,7 @@ SECTIONS = [  # (title, result files: the first as the section's body, any furth
     ("Tracing: appearance variations and a held-out picture family", ["tracer_families.md"]),
     ("Cable state: over/under, knot detection, endpoints, time", ["perception_state.md"]),
     ("Multi-cable inspection", ["inspection.md"]),
+    ("Knot tying from one demonstration", ["knot_tying.md"]),
     ("Manipulation primitives", ["manipulation.md"]),
     ("Untangling sessions, test set (never used to choose a rule)", ["untangling_test.md"]),
     ("Untangling sessions, development set, at the paper's 15-minute limit", ["untangling.md"]),

@@ -97,3 +97,47 @@ def test_a_pick_and_place_is_planned_with_the_demonstrated_arm_lift_and_held_str
     assert (seen["hold_px"], seen["hold_lift_m"]) == ((200.0, 240.0), 0.09)
     assert seen["robot_config"].lift_height_m == 0.12 and seen["robot_config"].reach_m == config.robot.reach_m
     assert seen["trace_px"] is state.trace.points
+
+
+@pytest.mark.slow
+def test_a_demonstration_recorded_in_simulation_ties_its_knot_when_replayed_on_another_cable(tmp_path):
+    from app.demonstrate import PRESET, record
+    from manipulation.demonstration import load_demonstration
+
+    demonstration = tmp_path / "overhand.yaml"
+    assert record("overhand", demonstration, printer=lambda *_: None) == 0
+    recorded = load_demonstration(demonstration)
+    assert recorded.knot == "3_1" and recorded.final_crossings == 3
+    assert [a.hold is not None for a in recorded.actions] == [False, False, False, True]  # the end passes under the loop last
+    settings = yaml.safe_load(PRESET.read_text())
+    settings["session"]["demonstration"] = str(demonstration)
+    config = tmp_path / "tie.yaml"
+    config.write_text(yaml.safe_dump(settings))
+    out = tmp_path / "runs"
+    assert main(["--config", str(config), "--scene", "B2", "--seed", "7", "--out", str(out), "--snapshots", "none"]) == 0
+    (folder,) = out.iterdir()
+    summary = yaml.safe_load((folder / "summary.json").read_text())
+    assert summary["result"] == "success" and summary["ground_truth_closures"][0] == "3_1"  # tied, by the simulator's ground truth
+    assert summary["ground_truth_closures"][1] == "0_1" and len(summary["actions"]) == 4  # the distractor left as it lay
+
+
+def test_the_tie_knot_preset_names_a_shipped_demonstration_that_loads():
+    from app.demonstrate import PRESET
+    from manipulation.demonstration import load_demonstration
+
+    config = load_config(PRESET)
+    assert (config.session.tree, config.session.scene) == ("tie-knot", "B1")
+    demonstration = load_demonstration(Path(__file__).resolve().parents[2] / config.session.demonstration)
+    assert demonstration.knot == "3_1" and any(a.hold is not None for a in demonstration.actions)
+
+
+@pytest.mark.slow
+def test_the_shipped_overhand_ties_on_a_cable_beside_two_distractors(tmp_path, monkeypatch):
+    from app.demonstrate import PRESET
+
+    monkeypatch.chdir(Path(__file__).resolve().parents[2])  # the preset names its demonstration from the repository root
+    out = tmp_path / "runs"
+    assert main(["--config", str(PRESET), "--scene", "B3", "--seed", "8", "--out", str(out), "--snapshots", "none"]) == 0
+    (folder,) = out.iterdir()
+    summary = yaml.safe_load((folder / "summary.json").read_text())
+    assert summary["ground_truth_closures"] == ["3_1", "0_1", "0_1"]
