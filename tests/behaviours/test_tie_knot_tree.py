@@ -83,6 +83,22 @@ def test_each_action_is_mapped_picked_and_placed_and_checked_until_the_knot_is_t
     assert [a["primitive"] for a in board.get(keys.ACTIONS)] == ["pick_and_place"] * 3
 
 
+def test_an_action_that_holds_a_strand_passes_it_to_the_move_and_the_record(make_services, tmp_path):
+    from dataclasses import replace
+
+    from manipulation.demonstration import HeldStrand
+
+    demo = demonstration()
+    held = replace(demo.actions[2], hold=HeldStrand(TracePosition(0.4, 2, 0.3), 0.09))
+    services = make_services(perception([0, 1, 2, 3]))
+    status, _ = run(services, tmp_path, replace(demo, actions=(*demo.actions[:2], held)))
+    assert status == Status.SUCCESS
+    assert [m.hold_px for m in services.manipulation.placed] == [None, None, (0.4, 1.0)]
+    assert services.manipulation.placed[2].hold_lift_m == 0.09
+    mapped = [fields for kind, fields in services.record.events if kind == "mapped_action"]
+    assert [m["hold_px"] for m in mapped] == [None, None, [0.4, 1.0]]
+
+
 def test_the_target_is_traced_from_its_free_end_to_its_adapter_among_distractors(make_services, tmp_path):
     scripted = perception([0, 1, 2, 3])
     starts = []
