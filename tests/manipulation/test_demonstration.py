@@ -214,10 +214,9 @@ def test_on_a_shifted_and_rotated_trace_the_mapped_points_move_with_it(by):
     assert np.linalg.norm(np.subtract(mapped.place_px, unmoved.place_px)) > 50  # it did move
 
 
-@pytest.mark.parametrize("by", ["fraction", "arc_length"])
-def test_a_held_strand_moves_with_the_trace_as_the_pick_does(by):
-    trace, positions = _loop_trace()
-    action = record_action(
+def _pass_under(trace, positions):
+    """The end (trace[10]) carried under the strand at trace[170], held 9 cm up."""
+    return record_action(
         trace,
         positions,
         trace[10],
@@ -229,6 +228,12 @@ def test_a_held_strand_moves_with_the_trace_as_the_pick_does(by):
         hold_px=trace[170],
         hold_lift_m=0.09,
     )
+
+
+@pytest.mark.parametrize("by", ["fraction", "arc_length"])
+def test_a_held_strand_moves_with_the_trace_as_the_pick_does(by):
+    trace, positions = _loop_trace()
+    action = _pass_under(trace, positions)
     assert (action.hold.at.interval, action.hold.lift_m) == (1, 0.09)
     angle, shift = -0.4, (10.0, 25.0)
     mapped = map_action(_rotate(trace, angle, shift=shift), positions, action, px_per_m=PX_PER_M, by=by)
@@ -240,18 +245,7 @@ def test_a_held_strand_moves_with_the_trace_as_the_pick_does(by):
 
 def test_a_held_strand_the_trace_cannot_hold_is_refused_naming_it():
     trace, positions = _loop_trace()
-    action = record_action(
-        trace,
-        positions,
-        trace[10],
-        (300.0, 250.0),
-        px_per_m=PX_PER_M,
-        arm="right",
-        lift_m=0.011,
-        crossings=1,
-        hold_px=trace[170],
-        hold_lift_m=0.09,
-    )
+    action = _pass_under(trace, positions)
     with pytest.raises(ValueError, match="held strand lies after crossing visit 1, but the trace has 0 visits"):
         map_action(trace, [], action, px_per_m=PX_PER_M, by="fraction")
     with pytest.raises(ValueError, match="held strand lies .* m along the cable, but the trace is"):

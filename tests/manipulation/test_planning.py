@@ -250,47 +250,23 @@ def test_a_pass_under_holds_the_other_strand_up_while_the_pick_is_carried_beneat
 
     observation = observe([straight_cable((-0.3, 0.0), (0.3, 0.0), 0.004), straight_cable((0.15, -0.2), (0.15, 0.2), 0.004)])
     low = replace(config.robot, lift_height_m=0.011)
-    plan = plan_pick_and_place(
-        observation,
-        workspace,
-        pick_px=_px(workspace, (-0.1, 0.0)),
-        place_px=_px(workspace, (0.05, 0.2)),
-        robot_config=low,
-        arm="left",
-        hold_px=_px(workspace, (0.15, 0.1)),
-        hold_lift_m=0.09,
-    )
+
+    def plan_under(**hold):
+        pick, place = _px(workspace, (-0.1, 0.0)), _px(workspace, (0.05, 0.2))
+        return plan_pick_and_place(observation, workspace, pick_px=pick, place_px=place, robot_config=low, arm="left", **hold)
+
+    plan = plan_under(hold_px=_px(workspace, (0.15, 0.1)), hold_lift_m=0.09)
     assert isinstance(plan, Plan), plan
     assert (plan.parameters["arm"], plan.parameters["hold_arm"]) == ("left", "right")
     held, carried = _target(plan, "hold strand up", "right"), _target(plan, "carry under", "left")
     assert held[2] == pytest.approx(0.004 + 0.09, abs=0.003) and carried[2] == pytest.approx(0.004 + 0.011, abs=0.003)
-    grasps = [s.arm for s in plan.steps if isinstance(s, Grasp)]
-    releases = [s.arm for s in plan.steps if isinstance(s, Release)]
-    assert sorted(grasps) == ["left", "right"] and releases == [
-        "left",
-        "right",
-    ]  # both grasp before any lift; the held strand goes down last
-    assert plan.steps.index(next(s for s in _waypoints(plan) if s.label == "hold strand up")) > max(
-        i for i, s in enumerate(plan.steps) if isinstance(s, Grasp)
-    )
+    grasps = [i for i, s in enumerate(plan.steps) if isinstance(s, Grasp)]
+    assert sorted(plan.steps[i].arm for i in grasps) == ["left", "right"]
+    assert plan.steps.index(next(s for s in _waypoints(plan) if s.label == "hold strand up")) > max(grasps)  # both close before any lift
+    assert [s.arm for s in plan.steps if isinstance(s, Release)] == ["left", "right"]  # the held strand goes down last, on top
     with pytest.raises(ValueError, match="hold_lift_m"):
-        plan_pick_and_place(
-            observation,
-            workspace,
-            pick_px=_px(workspace, (-0.1, 0.0)),
-            place_px=_px(workspace, (0.05, 0.2)),
-            robot_config=low,
-            hold_px=_px(workspace, (0.15, 0.1)),
-        )
-    nowhere = plan_pick_and_place(
-        observation,
-        workspace,
-        pick_px=_px(workspace, (-0.1, 0.0)),
-        place_px=_px(workspace, (0.05, 0.2)),
-        robot_config=low,
-        hold_px=_px(workspace, (0.3, 0.3)),
-        hold_lift_m=0.09,
-    )
+        plan_under(hold_px=_px(workspace, (0.15, 0.1)))
+    nowhere = plan_under(hold_px=_px(workspace, (0.3, 0.3)), hold_lift_m=0.09)
     assert isinstance(nowhere, PlanFailure) and nowhere.message.startswith("the held strand: ")
 
 
