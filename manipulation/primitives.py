@@ -11,6 +11,7 @@ motion, lowers the cable, opens, retreats upward and homes, so the next picture 
 from __future__ import annotations
 
 from dataclasses import replace
+from itertools import islice
 
 import numpy as np
 
@@ -51,6 +52,7 @@ PLACE_HEIGHT_M = 0.004  # the gripper opens at about the height of a lying cable
 CABLE_SEARCH_PX = 6.0  # a grasp pixel must have cable this close
 MAX_GRASP_SLIDE_M = 0.04  # a dilation or exposure grasp with no room may move this far along the trace ...
 SLIDE_STEP_PX = 2.0  # ... trying points this far apart, nearest first
+MAX_HOLD_SLIDE_M = 0.03  # a held strand the arms cannot hold where the demonstration did is held up to this far along it
 
 
 def escalated_partial_pull_m(repeats: int) -> float:
@@ -337,7 +339,9 @@ def plan_pick_and_place(
     With `hold_px`, the other arm first pinches the strand there and holds it `hold_lift_m` up
     while the pick is carried under it at `robot_config.lift_height_m`, then lays it back on
     top: a pass under a strand, which a pick-and-place alone cannot make. Both grasps close
-    before anything lifts, so each lands where the picture showed its cable.
+    before anything lifts, so each lands where the picture showed its cable. Where the arms
+    could not hold the strand there (too near the carried end, or crossing), it is held at the
+    nearest point along the trace, within `MAX_HOLD_SLIDE_M`, where they can.
     """
     trace = None if trace_px is None else as_trace(trace_px)
     pick = _grasp(observation, workspace, pick_px, trace)
@@ -363,27 +367,48 @@ def plan_pick_and_place(
         return _checked(Plan("pick_and_place", steps, workspace, robot_config, parameters))
     if hold_lift_m is None or not hold_lift_m > 0:
         raise ValueError(f"a held strand needs a positive hold_lift_m, got {hold_lift_m!r}")
-    hold = _grasp(observation, workspace, hold_px, trace)
-    if isinstance(hold, PlanFailure):
-        return PlanFailure(hold.reason, f"the held strand: {hold.message}")
     hold_arm = next(other for other in ARMS if other != arm)
     above = replace(robot_config, lift_height_m=hold_lift_m)  # approach and retreat above the held strand's height
-    steps = (
-        *_pick_steps(workspace, above, [(hold_arm, hold, GraspMode.PINCH), (arm, pick, GraspMode.PINCH)]),
-        Waypoint(
-            (
-                _target(hold_arm, hold.position_m[:2], _lift_z(workspace, above, hold), hold.yaw_rad),
-                _target(arm, pick.position_m[:2], lift_z, pick.yaw_rad),
-            ),
-            "hold strand up",
-        ),
-        Waypoint((_target(arm, place_m[:2], lift_z, pick.yaw_rad),), "carry under"),
-        *_put_down_steps(workspace, above, [(arm, place_m[:2], pick.yaw_rad)]),
-        *_put_down_steps(workspace, above, [(hold_arm, hold.position_m[:2], hold.yaw_rad)]),
-        Home(),
-    )
-    parameters |= {"hold_arm": hold_arm, "hold_m": hold.position_m, "hold_lift_m": float(hold_lift_m)}
-    return _checked(Plan("pick_and_place", steps, workspace, robot_config, parameters))
+    first = None
+    for hold_xy in _along_trace(workspace, trace, hold_px, MAX_HOLD_SLIDE_M):
+        hold = _grasp(observation, workspace, hold_xy, trace)
+        if isinstance(hold, PlanFailure):
+            plan = PlanFailure(hold.reason, f"the held strand: {hold.message}")
+        else:
+            steps = (
+                *_pick_steps(workspace, above, [(hold_arm, hold, GraspMode.PINCH), (arm, pick, GraspMode.PINCH)]),
+                Waypoint(
+                    (
+                        _target(hold_arm, hold.position_m[:2], _lift_z(workspace, above, hold), hold.yaw_rad),
+                        _target(arm, pick.position_m[:2], lift_z, pick.yaw_rad),
+                    ),
+                    "hold strand up",
+                ),
+                Waypoint((_target(arm, place_m[:2], lift_z, pick.yaw_rad),), "carry under"),
+                *_put_down_steps(workspace, above, [(arm, place_m[:2], pick.yaw_rad)]),
+                *_put_down_steps(workspace, above, [(hold_arm, hold.position_m[:2], hold.yaw_rad)]),
+                Home(),
+            )
+            held = {"hold_arm": hold_arm, "hold_m": hold.position_m, "hold_lift_m": float(hold_lift_m)}
+            plan = _checked(Plan("pick_and_place", steps, workspace, robot_config, parameters | held))
+        if isinstance(plan, Plan):
+            return plan
+        first = first or plan
+    return first
+
+
+def _along_trace(workspace: Workspace, trace: np.ndarray | None, xy_px, max_slide_m: float):
+    """`xy_px`, then trace points ever farther along the trace either way, up to `max_slide_m` of arc (none without a trace)."""
+    xy = np.asarray(xy_px, dtype=float).reshape(-1)
+    yield xy
+    if trace is None:
+        return
+    arc = arc_lengths_px(trace)
+    start = project_onto_trace(trace, xy)[1]
+    for shift in np.arange(SLIDE_STEP_PX, max_slide_m * workspace.px_per_m + 1e-9, SLIDE_STEP_PX):
+        for at in (start + shift, start - shift):
+            if 0.0 <= at <= arc[-1]:
+                yield point_at_arc(trace, arc, at)
 
 
 def _grasp(
@@ -414,16 +439,11 @@ def _grasp_along_trace(
     first = _grasp(observation, workspace, xy, trace, mode)
     if not (isinstance(first, PlanFailure) and first.reason == "no_clearance"):
         return first if isinstance(first, PlanFailure) else (first, xy)
-    arc = arc_lengths_px(trace)
-    start = project_onto_trace(trace, xy)[1]
-    for shift in np.arange(SLIDE_STEP_PX, MAX_GRASP_SLIDE_M * workspace.px_per_m + 1e-9, SLIDE_STEP_PX):
-        for s in (start + shift, start - shift):
-            if 0.0 <= s <= arc[-1]:
-                candidate = point_at_arc(trace, arc, s)
-                if workspace.in_image(candidate)[0]:
-                    pose = _grasp(observation, workspace, candidate, trace, mode)
-                    if isinstance(pose, GraspPose):
-                        return pose, candidate
+    for candidate in islice(_along_trace(workspace, trace, xy, MAX_GRASP_SLIDE_M), 1, None):
+        if workspace.in_image(candidate)[0]:
+            pose = _grasp(observation, workspace, candidate, trace, mode)
+            if isinstance(pose, GraspPose):
+                return pose, candidate
     return PlanFailure(first.reason, f"{first.message}; no room within {MAX_GRASP_SLIDE_M * 100:.0f} cm along the trace either")
 
 

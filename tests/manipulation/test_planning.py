@@ -270,6 +270,35 @@ def test_a_pass_under_holds_the_other_strand_up_while_the_pick_is_carried_beneat
     assert isinstance(nowhere, PlanFailure) and nowhere.message.startswith("the held strand: ")
 
 
+def test_a_held_strand_too_near_the_carried_end_is_held_farther_along_the_trace(workspace, config, observe, straight_cable):
+    from manipulation.primitives import MAX_HOLD_SLIDE_M
+
+    cable = straight_cable((-0.3, 0.0), (0.3, 0.0), 0.004)
+    observation = observe([cable])
+    low = replace(config.robot, lift_height_m=0.011)
+
+    def plan_under(trace_px):
+        pick, place, hold = _px(workspace, (-0.1, 0.0)), _px(workspace, (-0.1, 0.2)), _px(workspace, (-0.06, 0.0))
+        return plan_pick_and_place(
+            observation,
+            workspace,
+            pick_px=pick,
+            place_px=place,
+            robot_config=low,
+            arm="left",
+            hold_px=hold,
+            hold_lift_m=0.09,
+            trace_px=trace_px,
+        )
+
+    refused = plan_under(None)  # held 4 cm from the carried end's path: the grippers would come too close
+    assert isinstance(refused, PlanFailure) and refused.reason == "arm_collision"
+    plan = plan_under(_trace_px(workspace, cable))
+    assert isinstance(plan, Plan), plan
+    held_x = plan.parameters["hold_m"][0]
+    assert -0.1 + config.robot.min_arm_separation_m <= held_x <= -0.06 + MAX_HOLD_SLIDE_M + 0.002  # just far enough, along the cable
+
+
 def test_perturbation_offset_stays_in_the_ten_cm_square(workspace, config, observe, straight_cable):
     observation = observe([straight_cable((-0.3, 0.0), (0.1, 0.0), 0.004)])
     tip_px = _px(workspace, (0.1, 0.0))
