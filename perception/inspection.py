@@ -296,7 +296,7 @@ def _inspect_one(image, start: np.ndarray, adapters: np.ndarray, method: str, ru
     passed: list[int] = []
     steps, elapsed = 0, 0.0
     while True:
-        kept = np.array([k for k in range(len(adapters)) if k not in passed])
+        kept = np.array([k for k in range(len(adapters)) if k not in passed], dtype=int)
         traced = trace(image, start, method=method, endpoints=adapters[kept], rules=rules, model=model)
         steps, elapsed = steps + traced.steps, elapsed + traced.elapsed_s
         adapter = _reached(traced, adapters, kept, rules.endpoint_radius_px)

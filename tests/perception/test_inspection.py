@@ -64,6 +64,13 @@ def test_each_cable_names_its_own_adapter_and_one_it_only_crosses_is_passed(cros
     assert every_cable_at_an_adapter((first, second), len(adapters))
 
 
+def test_a_cable_that_runs_past_the_only_adapter_is_reported_as_ending_elsewhere(crossing_an_adapter):
+    image, adapters, starts = crossing_an_adapter
+    (result,) = inspect_cables(image, [starts[1]], adapters[:1], method="analytic")
+    assert result.adapter_index is None
+    assert result.passed_adapters == (0,)
+
+
 def test_a_cable_leaving_the_view_is_reported_as_such_not_matched_to_an_adapter():
     plugged, adapter = _with_adapter(_line((60, 300), (400, 300)), 0.004)
     leaving = CableDrawing(_line((100, 100), (700, 100)), np.full(300, 0.004), RADIUS_PX)
