@@ -1,6 +1,7 @@
 """Record a knot-tying demonstration in simulation: a scripted teacher ties a knot, each move stored relative to the trace.
 
     .venv/bin/python -m app.demonstrate overhand --out config/demonstrations/overhand.yaml
+    .venv/bin/python -m app.demonstrate figure-eight --out config/demonstrations/figure-eight.yaml
 
 The teacher works on the B1 cable laid straight (middle at `TEACHING_MIDDLE_M`, free end to the
 right) and knows where the cable is (the simulator's vertices), as a person at the table does. Each
@@ -56,6 +57,28 @@ def _loop_first_side(vertices: np.ndarray) -> int:
     return int(first + 0.3 * (second - first))
 
 
+def _loop_crossing(vertices: np.ndarray):
+    """The crossing that closes the loop: of the cable's crossings, the one whose first strand lies farthest from the adapter."""
+    from hardware.sim.ground_truth import polyline_crossings
+
+    crossings = polyline_crossings(vertices[:, :2])
+    if not crossings:
+        raise RuntimeError("the teacher's cable should show its loop's crossing, it shows none")
+    return max(crossings, key=lambda c: c.i)
+
+
+def _loop_middle(vertices: np.ndarray) -> int:
+    return len(vertices) - 16  # 24 cm in from the free end: the tail left after the loop wraps and tucks
+
+
+def _standing_part(vertices: np.ndarray) -> int:
+    return _loop_crossing(vertices).i - 3  # just before the loop, on the adapter's side
+
+
+def _loop_base(vertices: np.ndarray) -> int:
+    return _loop_crossing(vertices).i + 6  # the loop's strand the free end leaves it under
+
+
 # The overhand: three moves of the free end lay a loop with the end on top; then the end is carried
 # under the loop's first side (held up by the other arm) and over its second, which is the trefoil.
 SCRIPTS: dict[str, tuple[str, tuple[Move, ...]]] = {
@@ -66,6 +89,22 @@ SCRIPTS: dict[str, tuple[str, tuple[Move, ...]]] = {
             Move(_near_free_end, (-0.05, 0.1), 0.1, "right"),
             Move(_near_free_end, (0.0, -0.2), 0.1, "left"),
             Move(_near_free_end, (0.02, 0.2), 0.011, "left", hold=_loop_first_side, hold_lift_m=0.09),
+        ),
+    ),
+    # The figure-eight: three moves of a point 24 cm from the free end lay a loop with the tail on top;
+    # the end is put down below the standing part, carried under it (the wrap), then over the loop's
+    # side and under its base (the tuck): over, under, over, under. The holds are low (4 and 6 cm)
+    # because a held strand lifted 9 cm takes up the cable the tuck needs (2026-12-23 grid: the
+    # wrap held 4 cm up tied 6 of 6 variants of the tuck, 6 cm up 5, 9 cm up 3).
+    "figure-eight": (
+        "4_1",
+        (
+            Move(_loop_middle, (-0.04, 0.2), 0.1, "right"),
+            Move(_loop_middle, (-0.29, 0.1), 0.1, "right"),
+            Move(_loop_middle, (-0.24, -0.2), 0.1, "left"),
+            Move(_near_free_end, (-0.3, -0.22), 0.1, "right"),
+            Move(_near_free_end, (-0.3, 0.12), 0.011, "left", hold=_standing_part, hold_lift_m=0.04),
+            Move(_near_free_end, (-0.08, -0.24), 0.011, "left", hold=_loop_base, hold_lift_m=0.06),
         ),
     ),
 }

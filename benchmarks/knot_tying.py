@@ -182,7 +182,10 @@ def main(argv: list[str] | None = None) -> None:
             print(f"{Path(demonstration).stem} {tier} seed {seed}: {trial.closure} ({trial.result})", flush=True)
     trials = [t for t in load(trials_file) if t.key in wanted]
     seeds = " ".join(str(s) for s in sorted(args.seeds))
-    command = f".venv/bin/python benchmarks/knot_tying.py --tiers {' '.join(args.tiers)} --seeds {seeds} --max-minutes {args.max_minutes:g}"
+    command = (
+        f".venv/bin/python benchmarks/knot_tying.py --demonstrations {' '.join(args.demonstrations)} "
+        f"--tiers {' '.join(args.tiers)} --seeds {seeds} --max-minutes {args.max_minutes:g}"
+    )
     text = report(trials, command)
     (args.results_dir / "knot_tying.md").write_text(text)
     print(text)

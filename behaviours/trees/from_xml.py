@@ -82,7 +82,15 @@ from behaviours.trees.inspect import (
     TraceBack,
     TracesAgree,
 )
-from behaviours.trees.tie_knot import FindTargetCable, MapAction, MatchesDemonstration, PickAndPlace, ReplayDemonstration, TraceTargetCable
+from behaviours.trees.tie_knot import (
+    FindTargetCable,
+    MapAction,
+    MatchesDemonstration,
+    PickAndPlace,
+    ReplayDemonstration,
+    ShowsDemonstratedKnot,
+    TraceTargetCable,
+)
 from config import AppConfig
 from perception.topology import KNOT_RULES
 from perception.tracing.result import TraceEnd
@@ -184,6 +192,7 @@ OUR_NODES: dict[str, NodeType] = {
     "FindTargetCable": NodeType(FindTargetCable, "Action"),
     "TraceTargetCable": NodeType(TraceTargetCable, "Action"),
     "MatchesDemonstration": NodeType(MatchesDemonstration, "Condition"),
+    "ShowsDemonstratedKnot": NodeType(ShowsDemonstratedKnot, "Condition"),
     "MapAction": NodeType(MapAction, "Action"),
     "PickAndPlace": NodeType(PickAndPlace, "Action"),
 }

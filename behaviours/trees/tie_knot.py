@@ -3,7 +3,7 @@
     Replay Each Demonstration Action (once per action of the file):
         Look (Capture, Find Adapters, Detect Endpoints, Find Target Cable, Trace Target Cable)
         -> Matches Demonstration Before Action? -> Map Action -> Pick And Place
-    -> Look After The Last Action -> Matches Demonstration After The Last Action?
+    -> Look After The Last Action -> Matches Demonstration After The Last Action? -> Shows The Demonstrated Knot?
 
 The cable to tie is the one whose trace from a free end reaches an adapter (distractor cables lie
 loose beside it), traced from that free end as the demonstration was. Each action is found on the
@@ -43,6 +43,7 @@ DEMONSTRATION = "/demonstration"  # manipulation.demonstration.Demonstration bei
 STEP = "/demonstration_step"  # index of the action about to run (len(actions) once the last has run)
 MAPPED_ACTION = "/mapped_action"  # manipulation.demonstration_mapping.MappedAction of the action about to run
 DIVERGED = "demonstration_diverged"  # the failure code of a cable no longer in the demonstration's state
+KNOT_NOT_SEEN = "knot_not_seen"  # the failure code of a last look whose knot is not the demonstrated one
 
 
 def create_tie_knot_tree(config: AppConfig) -> py_trees.behaviour.Behaviour:
@@ -64,6 +65,7 @@ def create_tie_knot_tree(config: AppConfig) -> py_trees.behaviour.Behaviour:
             ReplayDemonstration("Replay Each Demonstration Action", each_action, config.session.demonstration),
             look("Look After The Last Action", " After The Last Action"),
             MatchesDemonstration("Matches Demonstration After The Last Action?"),
+            ShowsDemonstratedKnot("Shows The Demonstrated Knot?"),
         ],
     )
     return SessionTimeLimit("Knot Tying Session", replay, limit_s=60.0 * config.session.max_minutes)
@@ -179,19 +181,27 @@ class TraceTargetCable(JobBehaviour):
         return Status.SUCCESS
 
 
-class MatchesDemonstration(py_trees.behaviour.Behaviour):
-    """The target cable shows the crossings the demonstration saw at this step; else the replay stops, saying what differs."""
+class ReplayCheck(py_trees.behaviour.Behaviour):
+    """A check of the target cable against the demonstration; where it fails, the replay stops with a typed failure saying what differs."""
+
+    reads = (keys.STATE, DEMONSTRATION)
 
     def __init__(self, name: str):
         super().__init__(name)
         self.blackboard = self.attach_blackboard_client(name=name)
-        for key in (keys.STATE, DEMONSTRATION, STEP):
+        for key in self.reads:
             self.blackboard.register_key(key, access=Access.READ)
         self.blackboard.register_key(keys.FAILURE, access=Access.WRITE)
         self.services = None
 
     def setup(self, **kwargs) -> None:
         self.services = kwargs["services"]
+
+
+class MatchesDemonstration(ReplayCheck):
+    """The target cable shows the crossings the demonstration saw at this step."""
+
+    reads = (keys.STATE, DEMONSTRATION, STEP)
 
     def update(self) -> Status:
         demonstration, step = self.blackboard.get(DEMONSTRATION), self.blackboard.get(STEP)
@@ -204,6 +214,20 @@ class MatchesDemonstration(py_trees.behaviour.Behaviour):
             return Status.SUCCESS
         message = f"{when}: the cable shows {seen} crossing(s), the demonstration {expected}"
         report_failure(self, self.blackboard, self.services.record, FailureKind.POSTCONDITION, DIVERGED, message)
+        return Status.FAILURE
+
+
+class ShowsDemonstratedKnot(ReplayCheck):
+    """The knot invariants of the last trace name the demonstration's knot: the right crossing count with a strand on the wrong side is no knot."""
+
+    def update(self) -> Status:
+        wanted, seen = self.blackboard.get(DEMONSTRATION).knot, self.blackboard.get(keys.STATE).topology.name
+        if seen == wanted:
+            self.feedback_message = f"the trace's knot invariants name {seen}, as demonstrated"
+            return Status.SUCCESS
+        reading = "could not name the knot" if seen is None else f"name {seen}"
+        message = f"the trace's knot invariants {reading}; the demonstration ties {wanted}"
+        report_failure(self, self.blackboard, self.services.record, FailureKind.POSTCONDITION, KNOT_NOT_SEEN, message)
         return Status.FAILURE
 
 

@@ -44,6 +44,16 @@ def test_a_bad_demonstration_file_exits_2_naming_it_and_leaves_no_record(tmp_pat
     assert not out.exists()
 
 
+def test_the_demonstration_flag_replaces_the_presets_file(tmp_path, capsys):
+    from app.demonstrate import PRESET
+
+    missing = tmp_path / "missing.yaml"
+    out = tmp_path / "runs"
+    assert main(["--config", str(PRESET), "--demonstration", str(missing), "--out", str(out)]) == 2
+    assert capsys.readouterr().err.startswith(f"demonstration file error: {missing}: ")
+    assert not out.exists()
+
+
 @pytest.mark.parametrize("tree", ["tie-knot", str(Path(__file__).resolve().parents[2] / "behaviours/trees/xml/tie-knot.xml")])
 def test_tie_knot_without_a_demonstration_exits_2_naming_the_config_key(tmp_path, capsys, tree):
     out = tmp_path / "runs"
@@ -141,3 +151,30 @@ def test_the_shipped_overhand_ties_on_a_cable_beside_two_distractors(tmp_path, m
     (folder,) = out.iterdir()
     summary = yaml.safe_load((folder / "summary.json").read_text())
     assert summary["ground_truth_closures"] == ["3_1", "0_1", "0_1"]
+
+
+@pytest.mark.slow
+def test_the_figure_eight_teacher_ties_4_1_by_a_wrap_and_a_tuck_as_the_shipped_file_records(tmp_path):
+    from app.demonstrate import record
+    from manipulation.demonstration import load_demonstration
+
+    demonstration = tmp_path / "figure-eight.yaml"
+    assert record("figure-eight", demonstration, printer=lambda *_: None) == 0  # written only once the ground truth shows 4_1
+    recorded = load_demonstration(demonstration)
+    assert (recorded.knot, recorded.final_crossings) == ("4_1", 4)
+    assert [a.hold is not None for a in recorded.actions] == [False] * 4 + [True, True]  # under the standing part, then under the loop's base
+    shipped = load_demonstration(Path(__file__).resolve().parents[2] / "config/demonstrations/figure-eight.yaml")
+    assert [(a.arm, a.crossings_before) for a in shipped.actions] == [(a.arm, a.crossings_before) for a in recorded.actions]
+
+
+@pytest.mark.slow
+def test_the_shipped_figure_eight_ties_when_replayed_on_a_b1_cable(tmp_path, monkeypatch):
+    from app.demonstrate import PRESET
+
+    monkeypatch.chdir(Path(__file__).resolve().parents[2])
+    out = tmp_path / "runs"
+    flags = ["--config", str(PRESET), "--demonstration", "config/demonstrations/figure-eight.yaml", "--seed", "1000"]
+    assert main([*flags, "--out", str(out), "--snapshots", "none"]) == 0
+    (folder,) = out.iterdir()
+    summary = yaml.safe_load((folder / "summary.json").read_text())
+    assert summary["result"] == "success" and summary["ground_truth_closures"] == ["4_1"]

@@ -32,14 +32,16 @@ def demonstration() -> Demonstration:
     return Demonstration(knot="3_1", replay_by="fraction", final_crossings=3, actions=actions)
 
 
-def looks(*crossings: int):
-    """One scripted state per look, showing these many crossings (two visits each)."""
+def looks(*crossings: int, last_knot: str | None = "3_1"):
+    """One scripted state per look, showing these many crossings (two visits each); the last look's invariants name `last_knot`."""
     out = []
     for count in crossings:
         cable = state()
         cable.crossings = tuple(SimpleNamespace(crossing_id=k // 2, trace_index=k, t=0.5) for k in range(2 * count))
         cable.crossing_count = count
+        cable.topology.name = "0_1"
         out.append(cable)
+    out[-1].topology.name = last_knot
     return out
 
 
@@ -62,8 +64,9 @@ def run(services, tmp_path, demo: Demonstration | None = None):
     return tick_until_done(tree, period_s=0.001, max_ticks=2000), py_trees.blackboard.Blackboard
 
 
-def perception(crossings, reaching=(TARGET_END,)):
-    return ScriptedPerception(endpoints=[ENDS], states=looks(*crossings), adapter_positions=[ADAPTER], inspections=inspections(reaching))
+def perception(crossings, reaching=(TARGET_END,), last_knot="3_1"):
+    states = looks(*crossings, last_knot=last_knot)
+    return ScriptedPerception(endpoints=[ENDS], states=states, adapter_positions=[ADAPTER], inspections=inspections(reaching))
 
 
 def test_tie_knot_is_registered_by_name():
@@ -121,6 +124,18 @@ def test_a_last_action_that_leaves_other_crossings_than_demonstrated_fails_the_r
     failure = board.get(keys.FAILURE)
     assert failure.behaviour == "Matches Demonstration After The Last Action?"
     assert failure.message == "after the last action (3): the cable shows 2 crossing(s), the demonstration 3"
+
+
+@pytest.mark.parametrize(
+    "read, named", [("0_1", "the trace's knot invariants name 0_1"), (None, "the trace's knot invariants could not name the knot")]
+)
+def test_the_demonstrated_crossings_with_another_knot_read_off_them_fail_the_replay(make_services, tmp_path, read, named):
+    services = make_services(perception([0, 1, 2, 3], last_knot=read))
+    status, board = run(services, tmp_path)
+    assert status == Status.FAILURE and services.manipulation.calls == ["pick_and_place"] * 3
+    failure = board.get(keys.FAILURE)
+    assert (failure.behaviour, failure.kind, failure.code) == ("Shows The Demonstrated Knot?", FailureKind.POSTCONDITION, "knot_not_seen")
+    assert failure.message == f"{named}; the demonstration ties 3_1"
 
 
 def test_the_snapshot_says_which_action_runs(make_services, tmp_path):

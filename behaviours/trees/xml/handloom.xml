@@ -143,6 +143,7 @@
     <Action ID="FindTargetCable" />
     <Action ID="TraceTargetCable" />
     <Condition ID="MatchesDemonstration" />
+    <Condition ID="ShowsDemonstratedKnot" />
     <Action ID="MapAction" />
     <Action ID="PickAndPlace" />
   </TreeNodesModel>

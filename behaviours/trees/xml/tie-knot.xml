@@ -30,6 +30,7 @@
           <TraceTargetCable name="Trace Target Cable After The Last Action"/>
         </Sequence>
         <MatchesDemonstration name="Matches Demonstration After The Last Action?"/>
+        <ShowsDemonstratedKnot name="Shows The Demonstrated Knot?"/>
       </Sequence>
     </SessionTimeLimit>
   </BehaviorTree>
@@ -105,6 +106,7 @@
     <Action ID="FindTargetCable" />
     <Action ID="TraceTargetCable" />
     <Condition ID="MatchesDemonstration" />
+    <Condition ID="ShowsDemonstratedKnot" />
     <Action ID="MapAction" />
     <Action ID="PickAndPlace" />
   </TreeNodesModel>
