@@ -31,7 +31,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser.add_argument("--config", type=Path, help="YAML file overriding config/defaults.yaml")
     parser.add_argument("--out", help="folder for session records (default: runs)")
     parser.add_argument("--max-minutes", type=float, help="session time limit on the session clock")
-    parser.add_argument("--demonstration", help="demonstration file the tie-knot tree replays, e.g. config/demonstrations/figure-eight.yaml")
+    parser.add_argument("--demonstration", help="demonstration file for the tie-knot tree (config/demonstrations/*.yaml)")
     parser.add_argument("--snapshots", choices=("every", "changes", "none"), help="when to print the tree")
     parser.add_argument("--step", action="store_true", help="tick once per key press")
     return parser.parse_args(argv)

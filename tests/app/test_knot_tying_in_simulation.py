@@ -162,7 +162,8 @@ def test_the_figure_eight_teacher_ties_4_1_by_a_wrap_and_a_tuck_as_the_shipped_f
     assert record("figure-eight", demonstration, printer=lambda *_: None) == 0  # written only once the ground truth shows 4_1
     recorded = load_demonstration(demonstration)
     assert (recorded.knot, recorded.final_crossings) == ("4_1", 4)
-    assert [a.hold is not None for a in recorded.actions] == [False] * 4 + [True, True]  # under the standing part, then under the loop's base
+    held = [a.hold is not None for a in recorded.actions]
+    assert held == [False] * 4 + [True, True]  # under the standing part, then under the loop's base
     shipped = load_demonstration(Path(__file__).resolve().parents[2] / "config/demonstrations/figure-eight.yaml")
     assert [(a.arm, a.crossings_before) for a in shipped.actions] == [(a.arm, a.crossings_before) for a in recorded.actions]
 
