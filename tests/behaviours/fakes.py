@@ -32,6 +32,7 @@ def state(end="ENDPOINT", knots=0, knotted=None, untraced_px=0.0, end_by_length=
             knotted=knotted,
             status="knotted" if knotted else "unknot",
             genus=1 if knotted else 0,
+            name=None,  # the knot tables' name; scripted looks that need one set it
         ),
         grasp=None,
         coverage=SimpleNamespace(
