@@ -46,20 +46,27 @@ def _near_free_end(vertices: np.ndarray) -> int:
     return len(vertices) - 2  # one chord in from the tip, so the fingers close on cable
 
 
-def _loop_crossing(vertices: np.ndarray):
-    """The crossing that closes the loop: of the cable's crossings, the one whose first strand lies farthest from the adapter."""
+def _crossings(vertices: np.ndarray) -> list:
     from hardware.sim.ground_truth import polyline_crossings
 
     crossings = polyline_crossings(vertices[:, :2])
     if not crossings:
         raise RuntimeError("the teacher's cable should show its loop's crossing, it shows none")
-    return max(crossings, key=lambda c: c.i)
+    return crossings
+
+
+def _loop_crossing(vertices: np.ndarray):
+    """The crossing that closes the loop: of the cable's crossings, the one whose first strand lies farthest from the adapter."""
+    return max(_crossings(vertices), key=lambda c: c.i)
 
 
 def _loop_first_side(vertices: np.ndarray) -> int:
     """A point 30 % round the loop from the cable's adapter side: the strand the free end must pass under."""
-    crossing = _loop_crossing(vertices)
-    return int(crossing.i + 0.3 * (crossing.j - crossing.i))
+    crossings = _crossings(vertices)
+    if len(crossings) != 1:
+        raise RuntimeError(f"the teacher's loop should show one crossing, it shows {len(crossings)}")
+    first, second = crossings[0].i, crossings[0].j
+    return int(first + 0.3 * (second - first))
 
 
 def _loop_middle(vertices: np.ndarray) -> int:
