@@ -151,7 +151,7 @@ def record(script: str, out: Path, printer=print) -> int:
         actions.append(
             record_action(
                 state.trace.points,
-                [c.trace_index + c.t for c in state.crossings],
+                state.crossing_positions,
                 pick_px,
                 place_px,
                 px_per_m=workspace.px_per_m,

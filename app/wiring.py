@@ -293,9 +293,8 @@ class CableManipulation:
         """A demonstration action on `state`'s trace, in this camera's scale; a trace that cannot hold its pick is a precondition failure."""
         from manipulation.demonstration_mapping import map_action
 
-        positions = [c.trace_index + c.t for c in state.crossings]
         try:
-            return map_action(state.trace.points, positions, action, px_per_m=self.backend.workspace.px_per_m, by=by)
+            return map_action(state.trace.points, state.crossing_positions, action, px_per_m=self.backend.workspace.px_per_m, by=by)
         except ValueError as error:
             raise JobFailed(FailureKind.PRECONDITION, "action_not_on_trace", str(error)) from None
 

@@ -56,3 +56,8 @@ class CableState:
     def crossing_count(self) -> int:
         """Physical crossings: `crossings` lists each one's two visits, which share its crossing_id."""
         return len({c.crossing_id for c in self.crossings})
+
+    @property
+    def crossing_positions(self) -> list[float]:
+        """Each visit as a fractional index into `trace.points` (`trace_index + t`): the unit demonstrations are recorded and mapped in."""
+        return [c.trace_index + c.t for c in self.crossings]

@@ -74,8 +74,7 @@ def _manipulation(config):
 
 def _straight_state(crossing_positions=()):
     points = np.column_stack([np.linspace(100.0, 500.0, 41), np.full(41, 240.0)])
-    crossings = tuple(SimpleNamespace(trace_index=int(p), t=p - int(p)) for p in crossing_positions)
-    return SimpleNamespace(trace=SimpleNamespace(points=points), crossings=crossings)
+    return SimpleNamespace(trace=SimpleNamespace(points=points), crossing_positions=list(crossing_positions))
 
 
 def test_the_wiring_maps_an_action_in_the_cameras_scale_and_refuses_one_off_the_trace():
