@@ -84,8 +84,10 @@ from behaviours.trees.inspect import (
 )
 from behaviours.trees.tie_knot import (
     FindTargetCable,
+    FindTargetCableFromEndAgainstStrand,
     MapAction,
     MatchesDemonstration,
+    NoCandidateAtAnAdapter,
     PickAndPlace,
     ReplayDemonstration,
     ShowsDemonstratedKnot,
@@ -190,6 +192,8 @@ OUR_NODES: dict[str, NodeType] = {
     "ReportIncomplete": NodeType(ReportIncomplete, "Action"),
     "ReplayDemonstration": NodeType(ReplayDemonstration, "Decorator", {"demonstration": Attribute(str)}),
     "FindTargetCable": NodeType(FindTargetCable, "Action"),
+    "FindTargetCableFromEndAgainstStrand": NodeType(FindTargetCableFromEndAgainstStrand, "Action"),
+    "NoCandidateAtAnAdapter": NodeType(NoCandidateAtAnAdapter, "Condition"),
     "TraceTargetCable": NodeType(TraceTargetCable, "Action"),
     "MatchesDemonstration": NodeType(MatchesDemonstration, "Condition"),
     "ShowsDemonstratedKnot": NodeType(ShowsDemonstratedKnot, "Condition"),

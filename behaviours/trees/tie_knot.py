@@ -1,12 +1,17 @@
 """The knot-tying tree: replay a demonstration's pick-and-place actions on the cable as it lies now (HANDLOOM's knot tying).
 
     Replay Each Demonstration Action (once per action of the file):
-        Look (Capture, Find Adapters, Detect Endpoints, Find Target Cable, Trace Target Cable)
+        Look (Capture, Find Adapters, Detect Endpoints,
+              Find Target Cable: From A Free End, else (No Free End's Cable At An Adapter?
+              -> Trace Ends Against Strands To The Adapter), Trace Target Cable)
         -> Matches Demonstration Before Action? -> Map Action -> Pick And Place
     -> Look After The Last Action -> Matches Demonstration After The Last Action? -> Shows The Demonstrated Knot?
 
 The cable to tie is the one whose trace from a free end reaches an adapter (distractor cables lie
-loose beside it), traced from that free end as the demonstration was. Each action is found on the
+loose beside it), traced from that free end as the demonstration was. A demonstration that lays the
+end against its own cable (the figure-eight's tail beside the standing part) leaves no free end the
+detector finds, so where no free end's trace reaches an adapter, the ends against strands are traced
+instead (`Find Target Cable` tries one, then the other). Each action is found on the
 new trace by where it lay relative to the crossings (`manipulation.demonstration_mapping`). Before
 each action the cable must show the crossings the demonstration saw at that point; where it does
 not, the replay stops at once (`postcondition/demonstration_diverged`, naming the action and what
@@ -22,10 +27,11 @@ import threading
 
 import py_trees
 from py_trees.common import Access, Status
-from py_trees.composites import Sequence
+from py_trees.composites import Selector, Sequence
 from py_trees.decorators import Repeat
 
 from behaviours import keys
+from behaviours.conditions import Condition
 from behaviours.failures import FailureKind, report_failure
 from behaviours.jobs import JobBehaviour, JobFailed
 from behaviours.manipulation_actions import ManipulationAction
@@ -35,10 +41,11 @@ from behaviours.trees.inspect import FindAdapters, InspectionJob, inspect_charge
 from behaviours.trees.subtrees import capture
 from config import AppConfig
 from manipulation.demonstration import DemonstrationError, load_demonstration
-from perception.inspection import free_ends
+from perception.inspection import free_ends, starts_behind_touching_ends
 
 TARGET_END = "/target_end"  # (x, y) of the free end of the cable that reaches an adapter: where its trace starts
 TARGET_ADAPTER = "/target_adapter"  # (x, y) of the adapter that cable reaches: where its trace ends
+TARGET_CANDIDATES = "/target_candidates"  # perception.inspection.InspectionResults the latest search for the target traced
 DEMONSTRATION = "/demonstration"  # manipulation.demonstration.Demonstration being replayed
 STEP = "/demonstration_step"  # index of the action about to run (len(actions) once the last has run)
 MAPPED_ACTION = "/mapped_action"  # manipulation.demonstration_mapping.MappedAction of the action about to run
@@ -80,7 +87,21 @@ def look(name: str, suffix: str) -> py_trees.behaviour.Behaviour:
             capture(f"Capture{suffix}"),
             FindAdapters(f"Find Adapters{suffix}"),
             DetectEndpoints(f"Detect Endpoints{suffix}"),
-            FindTargetCable(f"Find Target Cable{suffix}"),
+            Selector(
+                f"Find Target Cable{suffix}",
+                memory=True,
+                children=[
+                    FindTargetCable(f"Target Cable From A Free End{suffix}"),
+                    Sequence(
+                        f"Target Cable From An End Against A Strand{suffix}",
+                        memory=True,
+                        children=[
+                            NoCandidateAtAnAdapter(f"No Free End's Cable At An Adapter?{suffix}"),
+                            FindTargetCableFromEndAgainstStrand(f"Trace Ends Against Strands To The Adapter{suffix}"),
+                        ],
+                    ),
+                ],
+            ),
             TraceTargetCable(f"Trace Target Cable{suffix}"),
         ],
     )
@@ -128,27 +149,53 @@ class ReplayDemonstration(Repeat):
 class FindTargetCable(InspectionJob):
     """The free end whose cable reaches an adapter: exactly one must, or which cable to tie is unknown."""
 
-    writes = (TARGET_END, TARGET_ADAPTER)
+    writes = (TARGET_END, TARGET_ADAPTER, TARGET_CANDIDATES)
+    starts_from = "a free end"
+
+    def starts(self, observation, ends, adapters) -> tuple:
+        return free_ends(ends, adapters)
 
     def work(self, inputs, cancel: threading.Event):
         observation, ends, adapters = inputs
-        results = inspect_charged(self.services, observation, free_ends(ends, adapters), adapters)
+        starts = self.starts(observation, ends, adapters)
+        return (inspect_charged(self.services, observation, starts, adapters) if starts else ()), adapters
+
+    def finish(self, traced) -> Status:
+        results, adapters = traced
+        self.blackboard.set(TARGET_CANDIDATES, results)
         reaching = [r for r in results if r.adapter_index is not None]
         if len(reaching) != 1:
-            raise JobFailed(
+            return self.fail(
                 FailureKind.PERCEPTION,
                 "no_target_cable",
-                f"{len(reaching)} of {len(results)} traces from a free end reached an adapter; the cable to tie is the one that does",
+                f"{len(reaching)} of {len(results)} traces from {self.starts_from} reached an adapter; the cable to tie is the one that does",
             )
-        target = reaching[0]
-        return target.start_px, tuple(float(v) for v in adapters[target.adapter_index])
-
-    def finish(self, target) -> Status:
-        start, adapter = target
+        start, adapter = reaching[0].start_px, tuple(float(v) for v in adapters[reaching[0].adapter_index])
         self.blackboard.set(TARGET_END, start)
         self.blackboard.set(TARGET_ADAPTER, adapter)
         self.feedback_message = f"from ({start[0]:.0f}, {start[1]:.0f}) to the adapter at ({adapter[0]:.0f}, {adapter[1]:.0f})"
         return Status.SUCCESS
+
+
+class NoCandidateAtAnAdapter(Condition):
+    """No trace from a free end reached an adapter: the target's end may lie against a strand. Where two reached one, an end
+    against a strand would only add a third claimant, so the target stays unknown."""
+
+    reads = (TARGET_CANDIDATES,)
+
+    def check(self):
+        reaching = sum(r.adapter_index is not None for r in self.blackboard.get(TARGET_CANDIDATES))
+        return reaching == 0, f"{reaching} trace(s) from a free end reached an adapter"
+
+
+class FindTargetCableFromEndAgainstStrand(FindTargetCable):
+    """The end against another strand whose cable reaches an adapter, traced from just behind it: such an end is no free end to the detector."""
+
+    starts_from = "an end against a strand"
+
+    def starts(self, observation, ends, adapters) -> tuple:
+        touching = self.services.perception.touching_ends(observation)
+        return free_ends(starts_behind_touching_ends(touching, ends), adapters)
 
 
 class TraceTargetCable(JobBehaviour):

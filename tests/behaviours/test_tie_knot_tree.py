@@ -16,6 +16,7 @@ from behaviours.ticking import tick_until_done
 from behaviours.trees import TREE_FACTORIES, create_tree
 from config import load_config
 from manipulation.demonstration import Demonstration, DemonstrationAction, DemonstrationError, TracePosition, save_demonstration
+from perception.endpoints.tees import TouchingEnd
 from perception.inspection import InspectionEnd, InspectionResult
 
 ADAPTER = (600.0, 300.0)
@@ -174,14 +175,38 @@ def test_a_first_look_unlike_the_demonstrations_start_moves_nothing(make_service
     assert board.get(keys.FAILURE).message == "before action 1 of 3: the cable shows 2 crossing(s), the demonstration 0"
 
 
-@pytest.mark.parametrize("reaching", [(), (TARGET_END, DISTRACTOR_ENDS[0])])
-def test_no_single_cable_at_an_adapter_leaves_the_target_unknown_and_moves_nothing(make_services, tmp_path, reaching):
-    services = make_services(perception([0], reaching))
+def test_no_cable_at_the_adapter_from_any_end_leaves_the_target_unknown_and_moves_nothing(make_services, tmp_path):
+    services = make_services(perception([0], reaching=()))
     status, board = run(services, tmp_path)
     assert status == Status.FAILURE and services.manipulation.calls == []
     failure = board.get(keys.FAILURE)
     assert (failure.kind, failure.code) == (FailureKind.PERCEPTION, "no_target_cable")
-    assert f"{len(reaching)} of 3 traces from a free end reached an adapter" in failure.message
+    assert "0 of 0 traces from an end against a strand reached an adapter" in failure.message
+    tried = [fields["message"] for kind, fields in services.record.events if kind == "failure"]
+    assert any("0 of 3 traces from a free end reached an adapter" in m for m in tried)
+
+
+def test_two_free_ends_at_the_adapter_leave_the_target_unknown_without_tracing_ends_against_strands(make_services, tmp_path):
+    scripted = perception([0], reaching=(TARGET_END, DISTRACTOR_ENDS[0]))
+    scripted.touching = [TouchingEnd((400.0, 300.0), (-1.0, 0.0))]
+    services = make_services(scripted)
+    status, board = run(services, tmp_path)
+    assert status == Status.FAILURE and services.manipulation.calls == []
+    assert "2 of 3 traces from a free end reached an adapter" in board.get(keys.FAILURE).message
+    assert len(scripted.inspected) == 1
+
+
+def test_an_end_against_a_strand_whose_cable_reaches_the_adapter_is_the_target_when_no_free_end_is(make_services, tmp_path):
+    scripted = perception([0, 1, 2, 3], reaching=())
+    scripted.touching = [TouchingEnd((400.0, 300.0), (-1.0, 0.0))]
+    behind = (385.0, 300.0)  # traced from 15 px back along its own cable
+    tied = InspectionResult(behind, 0, InspectionEnd.ADAPTER, np.array([behind, ADAPTER]), 30, 0.1)
+    scripted.inspections = [inspections(reaching=())[0], (tied,)]
+    services = make_services(scripted)
+    status, board = run(services, tmp_path)
+    assert status == Status.SUCCESS
+    assert scripted.inspected[1] == ([behind], [ADAPTER])
+    assert board.get("/target_end") == behind
 
 
 def test_an_action_the_trace_cannot_hold_is_a_typed_failure_before_any_motion(make_services, tmp_path):

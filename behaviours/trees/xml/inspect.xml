@@ -99,6 +99,8 @@
       <input_port name="demonstration" type="std::string" />
     </Decorator>
     <Action ID="FindTargetCable" />
+    <Action ID="FindTargetCableFromEndAgainstStrand" />
+    <Condition ID="NoCandidateAtAnAdapter" />
     <Action ID="TraceTargetCable" />
     <Condition ID="MatchesDemonstration" />
     <Condition ID="ShowsDemonstratedKnot" />

@@ -12,7 +12,13 @@
               </RetryUntilSuccessful>
               <FindAdapters name="Find Adapters"/>
               <DetectEndpoints name="Detect Endpoints"/>
-              <FindTargetCable name="Find Target Cable"/>
+              <Fallback name="Find Target Cable">
+                <FindTargetCable name="Target Cable From A Free End"/>
+                <Sequence name="Target Cable From An End Against A Strand">
+                  <NoCandidateAtAnAdapter name="No Free End's Cable At An Adapter?"/>
+                  <FindTargetCableFromEndAgainstStrand name="Trace Ends Against Strands To The Adapter"/>
+                </Sequence>
+              </Fallback>
               <TraceTargetCable name="Trace Target Cable"/>
             </Sequence>
             <MatchesDemonstration name="Matches Demonstration Before Action?"/>
@@ -26,7 +32,13 @@
           </RetryUntilSuccessful>
           <FindAdapters name="Find Adapters After The Last Action"/>
           <DetectEndpoints name="Detect Endpoints After The Last Action"/>
-          <FindTargetCable name="Find Target Cable After The Last Action"/>
+          <Fallback name="Find Target Cable After The Last Action">
+            <FindTargetCable name="Target Cable From A Free End After The Last Action"/>
+            <Sequence name="Target Cable From An End Against A Strand After The Last Action">
+              <NoCandidateAtAnAdapter name="No Free End's Cable At An Adapter? After The Last Action"/>
+              <FindTargetCableFromEndAgainstStrand name="Trace Ends Against Strands To The Adapter After The Last Action"/>
+            </Sequence>
+          </Fallback>
           <TraceTargetCable name="Trace Target Cable After The Last Action"/>
         </Sequence>
         <MatchesDemonstration name="Matches Demonstration After The Last Action?"/>
@@ -104,6 +116,8 @@
       <input_port name="demonstration" type="std::string" />
     </Decorator>
     <Action ID="FindTargetCable" />
+    <Action ID="FindTargetCableFromEndAgainstStrand" />
+    <Condition ID="NoCandidateAtAnAdapter" />
     <Action ID="TraceTargetCable" />
     <Condition ID="MatchesDemonstration" />
     <Condition ID="ShowsDemonstratedKnot" />
