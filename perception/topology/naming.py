@@ -1,8 +1,8 @@
 """Names for knots: SnapPy's census look-up for hyperbolic summands, a torus-knot table otherwise.
 
-SnapPy must be imported on the main thread, and its census lives in SQLite connections that only
-that thread may use. Off the main thread (a session's worker), hyperbolic summands therefore get
-no census name (None); the torus-knot table and every invariant still work there.
+SnapPy must be imported on the main thread. Its knot tables are SQLite databases, and a SQLite
+connection serves only the thread that opened it, so each thread that names a knot (a session
+analyses on its worker threads) opens its own connections to the two knot tables, once.
 """
 
 from __future__ import annotations
@@ -10,7 +10,7 @@ from __future__ import annotations
 import re
 import threading
 
-import snappy  # noqa: F401  (registers Link.exterior with spherogram)
+import snappy  # also registers Link.exterior with spherogram
 import spherogram
 
 from perception.topology.hfk import floer_summary
@@ -46,10 +46,20 @@ def knot_name(knot: spherogram.Link) -> str | None:
     return "#".join(sorted(names, key=_table_order))
 
 
+_THREAD_TABLES = threading.local()
+
+
+def _knot_tables() -> tuple:
+    """This thread's Rolfsen and Hoste-Thistlethwaite tables (SnapPy's table classes open a connection when made)."""
+    if not hasattr(_THREAD_TABLES, "tables"):
+        _THREAD_TABLES.tables = (type(snappy.LinkExteriors)(), type(snappy.HTLinkExteriors)())
+    return _THREAD_TABLES.tables
+
+
 def _census(knot: spherogram.Link) -> tuple[list[str], str]:
     exterior = knot.exterior()
-    on_main_thread = threading.current_thread() is threading.main_thread()
-    return [str(manifold) for manifold in exterior.identify()] if on_main_thread else [], exterior.solution_type()
+    found = [table.identify(exterior) for table in _knot_tables()]
+    return [str(manifold) for manifold in found if manifold], exterior.solution_type()
 
 
 def _prime_name(knot: spherogram.Link) -> str | None:

@@ -433,13 +433,13 @@ def test_classifier_flags_match_heights_and_flipping_them_mirrors_the_code():
     assert all(v.xy == from_heights.crossings[v.crossing_id].xy for v in from_heights)
 
 
-def test_analysis_off_the_main_thread_still_decides_knottedness():
-    """Sessions analyse on worker threads, where SnapPy's census cannot be read."""
+def test_analysis_off_the_main_thread_names_a_hyperbolic_knot():
+    """Sessions analyse on worker threads; the figure-eight is named from SnapPy's census there too (it once came back None)."""
     from concurrent.futures import ThreadPoolExecutor
 
     figure_eight = [(0, True, -1), (1, False, -1), (2, True, 1), (3, False, 1), (1, True, -1), (0, False, -1), (3, True, 1), (2, False, 1)]
     on_main = analyze(figure_eight)
     with ThreadPoolExecutor(1) as worker:
         off_main = worker.submit(analyze, figure_eight).result()
-    assert on_main.name == "4_1"
+    assert on_main.name == off_main.name == "4_1"
     assert (off_main.knotted, off_main.genus) == (True, 1)
