@@ -178,5 +178,4 @@ def test_the_shipped_figure_eight_ties_when_replayed_on_a_b1_cable(tmp_path, mon
     (folder,) = out.iterdir()
     summary = yaml.safe_load((folder / "summary.json").read_text())
     assert summary["ground_truth_closures"] == ["4_1"] and len(summary["actions"]) == 6  # tied, by the simulator's ground truth
-    # the tree's last look cannot name this knot, so it does not claim it: a false failure, never a false success
-    assert summary["result"] in ("success", "postcondition/knot_not_seen")
+    assert summary["result"] == "success"  # and the tree's last look names the figure-eight
