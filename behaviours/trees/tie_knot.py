@@ -8,10 +8,9 @@
     -> Look After The Last Action -> Matches Demonstration After The Last Action? -> Shows The Demonstrated Knot?
 
 The cable to tie is the one whose trace from a free end reaches an adapter (distractor cables lie
-loose beside it), traced from that free end as the demonstration was. A demonstration that lays the
-end against its own cable (the figure-eight's tail beside the standing part) leaves no free end the
-detector finds, so where no free end's trace reaches an adapter, the ends against strands are traced
-instead (`Find Target Cable` tries one, then the other). Each action is found on the
+loose beside it), traced from that free end as the demonstration was. An end that runs into another
+strand is no free end to the detector, so where no free end's trace reaches an adapter, the ends
+against strands are traced instead (`Find Target Cable` tries one, then the other). Each action is found on the
 new trace by where it lay relative to the crossings (`manipulation.demonstration_mapping`). Before
 each action the cable must show the crossings the demonstration saw at that point; where it does
 not, the replay stops at once (`postcondition/demonstration_diverged`, naming the action and what
@@ -96,7 +95,7 @@ def look(name: str, suffix: str) -> py_trees.behaviour.Behaviour:
                         f"Target Cable From An End Against A Strand{suffix}",
                         memory=True,
                         children=[
-                            NoCandidateAtAnAdapter(f"No Free End's Cable At An Adapter?{suffix}"),
+                            NoCandidateAtAnAdapter(f"No Free End's Cable At An Adapter{suffix}?"),
                             FindTargetCableFromEndAgainstStrand(f"Trace Ends Against Strands To The Adapter{suffix}"),
                         ],
                     ),

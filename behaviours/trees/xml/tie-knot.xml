@@ -35,7 +35,7 @@
           <Fallback name="Find Target Cable After The Last Action">
             <FindTargetCable name="Target Cable From A Free End After The Last Action"/>
             <Sequence name="Target Cable From An End Against A Strand After The Last Action">
-              <NoCandidateAtAnAdapter name="No Free End's Cable At An Adapter? After The Last Action"/>
+              <NoCandidateAtAnAdapter name="No Free End's Cable At An Adapter After The Last Action?"/>
               <FindTargetCableFromEndAgainstStrand name="Trace Ends Against Strands To The Adapter After The Last Action"/>
             </Sequence>
           </Fallback>
