@@ -715,7 +715,7 @@ def test_session_demonstration_is_the_file_the_tie_knot_tree_replays(tmp_path):
         path = tmp_path / f"demo_{count}.yaml"
         actions = tuple(DemonstrationAction(TracePosition(0.1, 0, 0.2), 0.05, 0.05, 0.05, "left", 0) for _ in range(count))
         save_demonstration(Demonstration("3_1", "arc_length", 0, actions), path)
-        end, adapter = (1.0, 1.0), (9.0, 9.0)
+        end, adapter = (1.0, 1.0), (90.0, 90.0)  # the end is no adapter's own (30 px)
         perception = fakes.ScriptedPerception(
             endpoints=[[end]],
             states=[fakes.state()],
