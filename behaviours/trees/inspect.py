@@ -58,8 +58,11 @@ INCOMPLETE = "cable_not_at_adapter"  # the failure code of an inspection that di
 def inspect_charged(services, observation, ends, adapters, *, other_tracer: bool = False) -> tuple:
     """The perception service's inspection, charged to the session clock as one estimate by its traces' steps.
 
-    An estimate is the nearest row of the clock's cost table: tracing dominates both.
+    An estimate is the nearest row of the clock's cost table: tracing dominates both. No ends, no
+    traces: nothing is asked or charged.
     """
+    if not ends:
+        return ()
     return timed_compute(
         services,
         "estimate",
@@ -195,7 +198,7 @@ class InspectEndsAgainstStrands(InspectionRevision):
         observation, _, adapters, results = inputs
         touching = self.services.perception.touching_ends(observation)
         starts = free_ends(starts_behind_touching_ends(touching, [r.start_px for r in results]), adapters)
-        more = inspect_charged(self.services, observation, starts, adapters) if starts else ()
+        more = inspect_charged(self.services, observation, starts, adapters)
         kept = reaching_unreached(results, more)
         return results, more, kept, [draw_inspection(observation.image, r, adapters) for r in kept]
 
@@ -224,7 +227,7 @@ class RetraceDisputed(InspectionRevision):
         observation, _, adapters, results = inputs
         indices = disputed(results)
         starts = [results[k].start_px for k in indices]
-        again = inspect_charged(self.services, observation, starts, adapters, other_tracer=True) if starts else ()
+        again = inspect_charged(self.services, observation, starts, adapters, other_tracer=True)
         return (
             with_second_opinions(results, indices, again),
             indices,
@@ -270,7 +273,7 @@ class TraceBack(InspectionRevision):
             trace_steps=lambda traced: sum(b.steps for b in traced),
         )
         new_ends = ends_not_traced(backs)
-        forwards = inspect_charged(self.services, observation, new_ends, adapters) if new_ends else ()
+        forwards = inspect_charged(self.services, observation, new_ends, adapters)
         revised = agreeing_with_back_traces(results, backs, forwards)
         changed = revised_indices(results, revised)
         return revised, backs, changed, {k: draw_inspection(observation.image, revised[k], adapters) for k in changed}

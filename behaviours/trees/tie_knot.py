@@ -156,8 +156,7 @@ class FindTargetCable(InspectionJob):
 
     def work(self, inputs, cancel: threading.Event):
         observation, ends, adapters = inputs
-        starts = self.starts(observation, ends, adapters)
-        return (inspect_charged(self.services, observation, starts, adapters) if starts else ()), adapters
+        return inspect_charged(self.services, observation, self.starts(observation, ends, adapters), adapters), adapters
 
     def finish(self, traced) -> Status:
         results, adapters = traced

@@ -174,7 +174,7 @@ def test_the_shipped_figure_eight_ties_when_replayed_on_a_b1_cable(tmp_path, mon
     monkeypatch.chdir(Path(__file__).resolve().parents[2])
     out = tmp_path / "runs"
     flags = ["--config", str(PRESET), "--demonstration", "config/demonstrations/figure-eight.yaml", "--seed", "1000"]
-    main([*flags, "--out", str(out), "--snapshots", "none"])
+    assert main([*flags, "--out", str(out), "--snapshots", "none"]) == 0
     (folder,) = out.iterdir()
     summary = yaml.safe_load((folder / "summary.json").read_text())
     assert summary["ground_truth_closures"] == ["4_1"] and len(summary["actions"]) == 6  # tied, by the simulator's ground truth
