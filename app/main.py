@@ -102,7 +102,7 @@ def main(argv: list[str] | None = None) -> int:
         return stops.exit_code or 130
     concluded = "untangled" if config.session.tree in UNTANGLING_TREES else "tree succeeded"
     print(
-        f"\nresult: {summary.result} | {concluded}: {summary.untangled} | ground truth unknotted: "
+        f"\nresult: {summary.result} | {concluded}: {summary.tree_succeeded} | ground truth unknotted: "
         f"{summary.ground_truth_unknotted} | actions: {len(summary.actions)} | robot {summary.robot_seconds / 60:.1f} min "
         f"| wall {summary.wall_seconds:.0f} s\nrecord: {summary.folder}"
     )
@@ -111,7 +111,7 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_RECORD_FAILED
     if stops.exit_code is not None:
         return stops.exit_code
-    return 0 if summary.untangled else 1
+    return 0 if summary.tree_succeeded else 1
 
 
 if __name__ == "__main__":

@@ -26,7 +26,7 @@ RECORD_FAILED = "record/write_failed"  # the result of a session whose record co
 
 @dataclass(frozen=True)
 class SessionSummary:
-    untangled: bool  # what the tree concluded: the tree succeeded (untangling trees: untangled; inspect: every cable at its adapter)
+    tree_succeeded: bool  # what the tree concluded (untangling trees: untangled; tie-knot: the demonstrated knot named; inspect: every cable at its adapter)
     ground_truth_unknotted: bool | None  # from the simulator's 3D state; None on the real robot
     ground_truth_closures: list | None  # each cable's knot type at the end ("0_1", "6_3", "3_1#6_3"; None if unnamed)
     result: str  # "success" or the typed failure reason "kind/code"
@@ -90,7 +90,7 @@ def run_session(config: AppConfig, *, step_mode: bool = False, printer=print, ba
     except RecordWriteError as error:
         if summary.result != RECORD_FAILED:  # a session whose end is not on disk failed to record, whatever it did
             printer(f"the session's end could not be recorded: {error}")
-            summary = dataclasses.replace(summary, untangled=False, result=RECORD_FAILED, failure_message=str(error))
+            summary = dataclasses.replace(summary, tree_succeeded=False, result=RECORD_FAILED, failure_message=str(error))
     finally:
         backend.close()
     return summary
@@ -135,9 +135,9 @@ def _wait_for_key() -> None:
 
 def _summarise(config, backend: Backend, services, record, status, started) -> SessionSummary:
     board = py_trees.blackboard.Blackboard
-    untangled = status == Status.SUCCESS  # an untangling tree succeeds only once `Untangled?` holds
+    succeeded = status == Status.SUCCESS  # an untangling tree succeeds only once `Untangled?` holds
     failure = board.get(keys.FAILURE) if board.exists(keys.FAILURE) else None
-    if untangled:
+    if succeeded:
         result, message = "success", None
     elif failure is not None:
         result, message = f"{failure.kind.value}/{failure.code}", failure.message
@@ -145,7 +145,7 @@ def _summarise(config, backend: Backend, services, record, status, started) -> S
         result, message = "failure/unknown", "the tree ended without a recorded reason"
     truth = backend.ground_truth()
     return SessionSummary(
-        untangled=untangled,
+        tree_succeeded=succeeded,
         ground_truth_unknotted=None if truth is None else truth.unknotted,
         ground_truth_closures=None if truth is None else list(truth.closures),
         result=result,

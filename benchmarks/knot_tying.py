@@ -81,7 +81,7 @@ def run_trial(demonstration: str, tier: str, seed: int, out_dir: str, max_minute
         seed,
         load_demonstration(demonstration).knot,
         closures[0],
-        summary.untangled,
+        summary.tree_succeeded,
         summary.result,
         summary.failure_message,
         len(summary.actions),

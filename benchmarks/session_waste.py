@@ -133,7 +133,7 @@ def report(sessions: list[tuple[Path, str]]) -> str:
     groups: dict[tuple[str, str, bool], Waste] = {}
     for folder, system in tqdm(sessions, desc="sessions"):
         summary = json.loads((folder / "summary.json").read_text())
-        key = (summary["scene"], system, bool(summary["untangled"] and summary["ground_truth_unknotted"]))
+        key = (summary["scene"], system, bool(summary["result"] == "success" and summary["ground_truth_unknotted"]))
         groups.setdefault(key, Waste()).add(session_waste(folder))
     lines = [
         "| tier | system | sessions | dilations executed | of them on an unchanged look | next look differed: first / repeat | looks with no usable endpoint | with an end touching a strand | with cable leaving the image | after its move the next look found an endpoint: nudged anywhere / dragged into view / touching end pulled | partial dilations: pinch to cage, median px |",

@@ -122,7 +122,7 @@ def recovered_episode(folder: Path, machine: str) -> Episode:
 def episode_of(system: str, max_minutes: float, knots: int, summary: dict, machine: str, code: str | None = None) -> Episode:
     """An episode from a session's summary (`app.session.SessionSummary` as a dict)."""
     closures = summary["ground_truth_closures"]
-    if summary["untangled"]:
+    if summary["result"] == "success":  # the tree said untangled (as in records written before `tree_succeeded` was named so)
         outcome = "success" if summary["ground_truth_unknotted"] else "false_termination"
     else:
         outcome = "unverified" if summary["ground_truth_unknotted"] else "not_untied"

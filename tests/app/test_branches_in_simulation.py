@@ -102,5 +102,5 @@ def test_knot_gets_a_cage_pinch_dilation(tmp_path):
 def test_unknotted_cable_is_verified_and_called_untangled(tmp_path):
     summary, events = _session(tmp_path, [(-0.3, -0.05), (-0.1, 0.1), (0.1, -0.1), (0.3, 0.05)], max_cycles=3)
     assert [a["primitive"] for a in summary.actions] == ["endpoint_separation"]
-    assert summary.untangled and summary.ground_truth_unknotted and summary.result == "success"
+    assert summary.tree_succeeded and summary.ground_truth_unknotted and summary.result == "success"
     assert len(_states(events)) == 2  # the first look and the second look after separation

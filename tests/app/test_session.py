@@ -13,9 +13,9 @@ def test_short_session_records_events_pictures_snapshots_and_summary(tmp_path, c
     printed = capsys.readouterr().out
     (folder,) = tmp_path.iterdir()
     summary = json.loads((folder / "summary.json").read_text())
-    for key in ("untangled", "ground_truth_unknotted", "actions", "robot_seconds", "wall_seconds", "result"):
+    for key in ("tree_succeeded", "ground_truth_unknotted", "actions", "robot_seconds", "wall_seconds", "result"):
         assert key in summary
-    assert code == (0 if summary["untangled"] else 1)
+    assert code == (0 if summary["tree_succeeded"] else 1)
     assert summary["ground_truth_unknotted"] is False  # a C1 knot cannot be untied in 15 s
     (closure,) = summary["ground_truth_closures"]  # one cable, still knotted
     assert closure != "0_1"

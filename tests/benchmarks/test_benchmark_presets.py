@@ -73,7 +73,7 @@ def _record(folder, config):
     (folder / "config.json").write_text(json.dumps(asdict(config)))
     (folder / "events.jsonl").write_text("")
     summary = {
-        "untangled": True,
+        "tree_succeeded": True,
         "ground_truth_unknotted": True,
         "ground_truth_closures": ["0_1"],
         "result": "success",

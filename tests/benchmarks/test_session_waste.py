@@ -58,7 +58,7 @@ def test_the_report_names_each_session_by_its_preset_folder(tmp_path, monkeypatc
     )
     for preset, seed in (("baseline", 1), ("baseline", 2), ("untangle", 3)):
         folder = _record(tmp_path / "out" / preset / f"s{seed}", [(("RETRACE", 8), "partial_dilation")])
-        (folder / "summary.json").write_text(json.dumps({"scene": "D1", "untangled": True, "ground_truth_unknotted": True}))
+        (folder / "summary.json").write_text(json.dumps({"scene": "D1", "result": "success", "ground_truth_unknotted": True}))
     main()
     rows = [line for line in (tmp_path / "waste.md").read_text().splitlines() if line.startswith("| D1")]
     assert [row.split(" | ")[1:3] for row in rows] == [["baseline", "2 succeeded"]]

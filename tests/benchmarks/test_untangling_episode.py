@@ -7,13 +7,13 @@ import pytest
 from benchmarks.untangling import episode_of
 
 
-def _summary(tmp_path, untangled, unknotted, closures):
+def _summary(tmp_path, said_untangled, unknotted, closures):
     (tmp_path / "events.jsonl").write_text(json.dumps({"type": "failure", "kind": "precondition", "code": "no_endpoints"}) + "\n")
     return {
-        "untangled": untangled,
+        "tree_succeeded": said_untangled,
         "ground_truth_unknotted": unknotted,
         "ground_truth_closures": closures,
-        "result": "success",
+        "result": "success" if said_untangled else "precondition/no_endpoints",
         "actions": [{}, {}, {}],
         "robot_seconds": 90.0,
         "wall_seconds": 200.0,
@@ -24,7 +24,7 @@ def _summary(tmp_path, untangled, unknotted, closures):
 
 
 @pytest.mark.parametrize(
-    "untangled, unknotted, closures, outcome, knots_left",
+    "said_untangled, unknotted, closures, outcome, knots_left",
     [
         (True, True, ["0_1"], "success", 0),
         (True, False, ["3_1"], "false_termination", 1),
@@ -33,8 +33,8 @@ def _summary(tmp_path, untangled, unknotted, closures):
         (False, False, [None], "not_untied", None),
     ],
 )
-def test_outcome_and_knots_left_come_from_the_summary(tmp_path, untangled, unknotted, closures, outcome, knots_left):
-    episode = episode_of("untangle", 15.0, 2, _summary(tmp_path, untangled, unknotted, closures), "some CPU")
+def test_outcome_and_knots_left_come_from_the_summary(tmp_path, said_untangled, unknotted, closures, outcome, knots_left):
+    episode = episode_of("untangle", 15.0, 2, _summary(tmp_path, said_untangled, unknotted, closures), "some CPU")
     assert (episode.tier, episode.seed, episode.actions, episode.robot_minutes) == ("D3", 2004, 3, 1.5)
     assert (episode.outcome, episode.knots_left, episode.machine) == (outcome, knots_left, "some CPU")
     assert episode.failures == {"precondition/no_endpoints": 1}
