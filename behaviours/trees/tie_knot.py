@@ -1,7 +1,9 @@
 """The knot-tying tree: replay a demonstration's pick-and-place actions on the cable as it lies now (HANDLOOM's knot tying).
 
-    Replay Each Demonstration Action (once per action of the file):
-        Look (Capture, Find Adapters, Detect Endpoints,
+    Replay Each Demonstration Action (once per action of the file),
+      Retry Action After A Robot Fault (up to ACTION_ATTEMPTS):
+        Recover Arms
+        -> Look (Capture, Find Adapters, Detect Endpoints,
               Find Target Cable: From A Free End, else (No Free End's Cable At An Adapter?
               -> Trace Ends Against Strands To The Adapter), Trace Target Cable)
         -> Matches Demonstration Before Action? -> Map Action -> Pick And Place
@@ -14,7 +16,10 @@ against strands are traced instead (`Find Target Cable` tries one, then the othe
 new trace by where it lay relative to the crossings (`manipulation.demonstration_mapping`). Before
 each action the cable must show the crossings the demonstration saw at that point; where it does
 not, the replay stops at once (`postcondition/demonstration_diverged`, naming the action and what
-differs): the action's place among the crossings would be meaningless. The tree's shape does not
+differs): the action's place among the crossings would be meaningless. An action the robot's fault
+interrupted (a missed or slipped grasp, a command that failed, a protective stop) is taken again
+from a new look, after the arms are recovered; the look's check then tells whether the cable is
+still where the demonstration had it. The tree's shape does not
 depend on the demonstration (the file is a parameter of `Replay Each Demonstration Action`), so the
 tree ships as a file too (`xml/tie-knot.xml`); the file is read when the tree is built, so a bad one
 stops the session before any motion.
@@ -31,9 +36,9 @@ from py_trees.decorators import Repeat
 
 from behaviours import keys
 from behaviours.conditions import Condition
-from behaviours.failures import FailureKind, report_failure
+from behaviours.failures import FailureKind, RetryAfterRobotFault, report_failure
 from behaviours.jobs import JobBehaviour, JobFailed
-from behaviours.manipulation_actions import ManipulationAction
+from behaviours.manipulation_actions import ManipulationAction, RecoverArms
 from behaviours.perception_actions import DetectEndpoints, timed_compute
 from behaviours.session_limits import SessionTimeLimit
 from behaviours.trees.inspect import FindAdapters, InspectionJob, inspect_charged
@@ -50,6 +55,7 @@ STEP = "/demonstration_step"  # index of the action about to run (len(actions) o
 MAPPED_ACTION = "/mapped_action"  # manipulation.demonstration_mapping.MappedAction of the action about to run
 DIVERGED = "demonstration_diverged"  # the failure code of a cable no longer in the demonstration's state
 KNOT_NOT_SEEN = "knot_not_seen"  # the failure code of a last look whose knot is not the demonstrated one
+ACTION_ATTEMPTS = 3  # tries of one action, the first included, when the robot's faults interrupt it
 
 
 def create_tie_knot_tree(config: AppConfig) -> py_trees.behaviour.Behaviour:
@@ -58,17 +64,19 @@ def create_tie_knot_tree(config: AppConfig) -> py_trees.behaviour.Behaviour:
         "Demonstration Action",
         memory=True,
         children=[
+            RecoverArms("Recover Arms"),
             look("Look", ""),
             MatchesDemonstration("Matches Demonstration Before Action?"),
             MapAction("Map Action"),
             PickAndPlace("Pick And Place"),
         ],
     )
+    retried = RetryAfterRobotFault("Retry Action After A Robot Fault", each_action, num_attempts=ACTION_ATTEMPTS)
     replay = Sequence(
         "Tie Knot From Demonstration",
         memory=True,
         children=[
-            ReplayDemonstration("Replay Each Demonstration Action", each_action, config.session.demonstration),
+            ReplayDemonstration("Replay Each Demonstration Action", retried, config.session.demonstration),
             look("Look After The Last Action", " After The Last Action"),
             MatchesDemonstration("Matches Demonstration After The Last Action?"),
             ShowsDemonstratedKnot("Shows The Demonstrated Knot?"),

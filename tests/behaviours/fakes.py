@@ -198,6 +198,19 @@ class RecordingManipulation:
         return self._act("pick_and_place", cancel)
 
 
+class ScriptedManipulation(RecordingManipulation):
+    """Each move ends with the next of `outcomes` (then successes); a move's robot time passes either way."""
+
+    def __init__(self, robot, outcomes):
+        super().__init__(robot)
+        self.outcomes = list(outcomes)
+
+    def _act(self, name, cancel):
+        self.calls.append(name)
+        self.robot.robot_seconds += 5.0
+        return self.outcomes.pop(0) if self.outcomes else Outcome()
+
+
 class ListRecord:
     def __init__(self):
         self.events = []

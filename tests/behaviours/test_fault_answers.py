@@ -8,7 +8,7 @@ from types import SimpleNamespace
 import numpy as np
 import py_trees
 import pytest
-from fakes import FakeRobot, Outcome, RecordingManipulation, ScriptedPerception, state
+from fakes import FakeRobot, Outcome, ScriptedManipulation, ScriptedPerception, state
 from py_trees.common import Status
 
 from behaviours import keys
@@ -51,19 +51,6 @@ class ScriptedCamera:
         if kind == "drop":
             raise FrameUnavailable("the camera delivered no frame")
         return previous if kind == "late" else fresh
-
-
-class ScriptedManipulation(RecordingManipulation):
-    """Each move ends with the next of `outcomes` (then successes); a move's robot time passes either way."""
-
-    def __init__(self, robot, outcomes):
-        super().__init__(robot)
-        self.outcomes = list(outcomes)
-
-    def _act(self, name, cancel):
-        self.calls.append(name)
-        self.robot.robot_seconds += 5.0
-        return self.outcomes.pop(0) if self.outcomes else Outcome()
 
 
 def run(services, tree: str, **session):

@@ -6,7 +6,7 @@ from types import SimpleNamespace
 import numpy as np
 import py_trees
 import pytest
-from fakes import ScriptedPerception, state
+from fakes import FakeRobot, Outcome, ScriptedManipulation, ScriptedPerception, state
 from py_trees.common import Status
 
 from behaviours import keys
@@ -14,6 +14,7 @@ from behaviours.failures import FailureKind
 from behaviours.jobs import JobFailed
 from behaviours.ticking import tick_until_done
 from behaviours.trees import TREE_FACTORIES, create_tree
+from behaviours.trees.tie_knot import ACTION_ATTEMPTS
 from config import load_config
 from manipulation.demonstration import Demonstration, DemonstrationAction, DemonstrationError, TracePosition, save_demonstration
 from perception.endpoints.tees import TouchingEnd
@@ -207,6 +208,48 @@ def test_an_end_against_a_strand_whose_cable_reaches_the_adapter_is_the_target_w
     assert status == Status.SUCCESS
     assert scripted.inspected[1] == ([behind], [ADAPTER])
     assert board.get("/target_end") == behind
+
+
+@pytest.mark.parametrize("reason", ["timeout", "command_failed", "grasp_slipped", "grasp_missed", "protective_stop"])
+def test_an_action_a_robot_fault_interrupted_is_taken_again_from_a_new_look_and_the_replay_goes_on(make_services, tmp_path, reason):
+    robot = FakeRobot()
+    faulted = ScriptedManipulation(robot, [Outcome(), Outcome(ok=False, reason=reason, message="injected")])
+    scripted = perception([0, 1, 1, 2, 3])  # the faulted action 2 left the cable as it was: the new look still shows 1 crossing
+    services = make_services(scripted, faulted, robot)
+    status, board = run(services, tmp_path)
+    assert status == Status.SUCCESS
+    assert faulted.calls == ["pick_and_place"] * 4
+    first, second, third = demonstration().actions
+    assert [action for action, _ in faulted.mapped] == [first, second, second, third]  # action 2 mapped again on its new look
+    failures = [(f["kind"], f["code"], f["behaviour"]) for kind, f in services.record.events if kind == "failure"]
+    assert failures == [("execution", reason, "Pick And Place")]
+    assert len(scripted.rules) == 5  # a look before each try, and after the last action
+    assert robot.recoveries == (["reset", "home"] if reason == "protective_stop" else [])
+
+
+def test_an_action_that_faults_on_every_try_ends_the_replay_with_the_fault_after_its_attempts(make_services, tmp_path):
+    robot = FakeRobot()
+    faulted = ScriptedManipulation(robot, [Outcome(ok=False, reason="grasp_missed", message="closed on nothing")] * 10)
+    services = make_services(perception([0]), faulted, robot)
+    status, board = run(services, tmp_path)
+    assert status == Status.FAILURE and faulted.calls == ["pick_and_place"] * ACTION_ATTEMPTS
+    assert (board.get(keys.FAILURE).kind, board.get(keys.FAILURE).code) == (FailureKind.EXECUTION, "grasp_missed")
+
+
+@pytest.mark.parametrize(
+    "outcome, kind",
+    [
+        (Outcome(ok=False, reason="controller_stopped"), FailureKind.EXECUTION),
+        (Outcome(ok=False, reason="cancelled"), FailureKind.CANCELLED),
+    ],
+)
+def test_a_stopped_controller_or_a_cancelled_move_is_not_taken_again(make_services, tmp_path, outcome, kind):
+    robot = FakeRobot()
+    faulted = ScriptedManipulation(robot, [outcome])
+    services = make_services(perception([0]), faulted, robot)
+    status, board = run(services, tmp_path)
+    assert status == Status.FAILURE and faulted.calls == ["pick_and_place"]
+    assert board.get(keys.FAILURE).kind == kind
 
 
 def test_an_action_the_trace_cannot_hold_is_a_typed_failure_before_any_motion(make_services, tmp_path):

@@ -39,6 +39,9 @@
     </Decorator>
     <Action ID="StartCycle" />
     <Action ID="RecoverArms" />
+    <Decorator ID="RetryAfterRobotFault">
+      <input_port name="num_attempts" type="int" />
+    </Decorator>
     <Action ID="Capture" />
     <Action ID="DetectEndpoints" />
     <Action ID="FindHiddenEnds" />

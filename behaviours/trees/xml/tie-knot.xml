@@ -5,26 +5,29 @@
     <SessionTimeLimit name="Knot Tying Session" limit_minutes="{session.max_minutes}">
       <Sequence name="Tie Knot From Demonstration">
         <ReplayDemonstration name="Replay Each Demonstration Action" demonstration="{session.demonstration}">
-          <Sequence name="Demonstration Action">
-            <Sequence name="Look">
-              <RetryUntilSuccessful name="Retry Capture" num_attempts="3">
-                <Capture name="Capture"/>
-              </RetryUntilSuccessful>
-              <FindAdapters name="Find Adapters"/>
-              <DetectEndpoints name="Detect Endpoints"/>
-              <Fallback name="Find Target Cable">
-                <FindTargetCable name="Target Cable From A Free End"/>
-                <Sequence name="Target Cable From An End Against A Strand">
-                  <NoCandidateAtAnAdapter name="No Free End's Cable At An Adapter?"/>
-                  <FindTargetCableFromEndAgainstStrand name="Trace Ends Against Strands To The Adapter"/>
-                </Sequence>
-              </Fallback>
-              <TraceTargetCable name="Trace Target Cable"/>
+          <RetryAfterRobotFault name="Retry Action After A Robot Fault" num_attempts="3">
+            <Sequence name="Demonstration Action">
+              <RecoverArms name="Recover Arms"/>
+              <Sequence name="Look">
+                <RetryUntilSuccessful name="Retry Capture" num_attempts="3">
+                  <Capture name="Capture"/>
+                </RetryUntilSuccessful>
+                <FindAdapters name="Find Adapters"/>
+                <DetectEndpoints name="Detect Endpoints"/>
+                <Fallback name="Find Target Cable">
+                  <FindTargetCable name="Target Cable From A Free End"/>
+                  <Sequence name="Target Cable From An End Against A Strand">
+                    <NoCandidateAtAnAdapter name="No Free End's Cable At An Adapter?"/>
+                    <FindTargetCableFromEndAgainstStrand name="Trace Ends Against Strands To The Adapter"/>
+                  </Sequence>
+                </Fallback>
+                <TraceTargetCable name="Trace Target Cable"/>
+              </Sequence>
+              <MatchesDemonstration name="Matches Demonstration Before Action?"/>
+              <MapAction name="Map Action"/>
+              <PickAndPlace name="Pick And Place"/>
             </Sequence>
-            <MatchesDemonstration name="Matches Demonstration Before Action?"/>
-            <MapAction name="Map Action"/>
-            <PickAndPlace name="Pick And Place"/>
-          </Sequence>
+          </RetryAfterRobotFault>
         </ReplayDemonstration>
         <Sequence name="Look After The Last Action">
           <RetryUntilSuccessful name="Retry Capture After The Last Action" num_attempts="3">
@@ -56,6 +59,9 @@
     </Decorator>
     <Action ID="StartCycle" />
     <Action ID="RecoverArms" />
+    <Decorator ID="RetryAfterRobotFault">
+      <input_port name="num_attempts" type="int" />
+    </Decorator>
     <Action ID="Capture" />
     <Action ID="DetectEndpoints" />
     <Action ID="FindHiddenEnds" />
