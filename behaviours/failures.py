@@ -55,29 +55,33 @@ def report_failure(behaviour, blackboard, record, kind: FailureKind, code: str, 
     behaviour.feedback_message = str(reason)
 
 
-class RetryAfterRobotFault(py_trees.decorators.Retry):
-    """py_trees' Retry for one step of a job that the robot's faults may interrupt: after an execution failure the
-    step runs again from its start (its own look), up to `num_attempts` in all; any other failure ends it at once.
+class RetryAfterRobotFault(py_trees.decorators.Decorator):
+    """One step of a job that the robot's faults may interrupt: after an execution failure the step runs again from
+    its start (its own look), as often as it takes; any other failure ends it at once.
 
     A missed or slipped grasp, a command that timed out or failed, a protective stop: the cell's
     transient faults, which a fresh look and the same step usually get past, so none of them ends a
-    session. A failure of perception, planning or a postcondition would recur on the same cable,
-    and a stopped controller needs a person (`SESSION_ENDING_CODES`).
+    session; the session's time limit, above, ends one that never gets past. A failure of
+    perception, planning or a postcondition would recur on the same cable, and a stopped controller
+    needs a person (`SESSION_ENDING_CODES`).
     """
 
-    def __init__(self, name: str, child: py_trees.behaviour.Behaviour, num_attempts: int):
-        super().__init__(name=name, child=child, num_failures=num_attempts)
+    def __init__(self, name: str, child: py_trees.behaviour.Behaviour):
+        super().__init__(name=name, child=child)
         self.blackboard = self.attach_blackboard_client(name=name)
         self.blackboard.register_key(keys.FAILURE, access=Access.READ)
+        self.tries = 0
+
+    def initialise(self) -> None:
+        self.tries = 0
 
     def update(self) -> Status:
         if self.decorated.status != Status.FAILURE:
-            return super().update()
+            return self.decorated.status
         failure = self.blackboard.get(keys.FAILURE) if self.blackboard.exists(keys.FAILURE) else None
         if failure is None or failure.kind is not FailureKind.EXECUTION or failure.ends_session:
             self.feedback_message = f"not retried: {failure or 'no reason recorded'}"
             return Status.FAILURE
-        status = super().update()
-        attempt = f"attempt {self.failures} of {self.num_failures}"
-        self.feedback_message = f"{attempt} ended {failure.code}" + (", trying again" if status == Status.RUNNING else "")
-        return status
+        self.tries += 1
+        self.feedback_message = f"try {self.tries} ended {failure.code}; trying again from a new look"
+        return Status.RUNNING

@@ -154,7 +154,7 @@ OUR_NODES: dict[str, NodeType] = {
     "CycleLimit": NodeType(CycleLimit, "Decorator", {"max_cycles": Attribute(int, minimum=1)}),
     "StartCycle": NodeType(StartCycle, "Action"),
     "RecoverArms": NodeType(RecoverArms, "Action"),
-    "RetryAfterRobotFault": NodeType(RetryAfterRobotFault, "Decorator", {"num_attempts": Attribute(int, minimum=1)}),
+    "RetryAfterRobotFault": NodeType(RetryAfterRobotFault, "Decorator"),
     "Capture": NodeType(Capture, "Action"),
     "DetectEndpoints": NodeType(DetectEndpoints, "Action"),
     "FindHiddenEnds": NodeType(FindHiddenEnds, "Action"),

@@ -1,7 +1,7 @@
 """The knot-tying tree: replay a demonstration's pick-and-place actions on the cable as it lies now (HANDLOOM's knot tying).
 
     Replay Each Demonstration Action (once per action of the file),
-      Retry Action After A Robot Fault (up to ACTION_ATTEMPTS):
+      Retry Action After A Robot Fault (until the session's time limit):
         Recover Arms
         -> Look (Capture, Find Adapters, Detect Endpoints,
               Find Target Cable: From A Free End, else (No Free End's Cable At An Adapter?
@@ -55,7 +55,6 @@ STEP = "/demonstration_step"  # index of the action about to run (len(actions) o
 MAPPED_ACTION = "/mapped_action"  # manipulation.demonstration_mapping.MappedAction of the action about to run
 DIVERGED = "demonstration_diverged"  # the failure code of a cable no longer in the demonstration's state
 KNOT_NOT_SEEN = "knot_not_seen"  # the failure code of a last look whose knot is not the demonstrated one
-ACTION_ATTEMPTS = 3  # tries of one action, the first included, when the robot's faults interrupt it
 
 
 def create_tie_knot_tree(config: AppConfig) -> py_trees.behaviour.Behaviour:
@@ -71,7 +70,7 @@ def create_tie_knot_tree(config: AppConfig) -> py_trees.behaviour.Behaviour:
             PickAndPlace("Pick And Place"),
         ],
     )
-    retried = RetryAfterRobotFault("Retry Action After A Robot Fault", each_action, num_attempts=ACTION_ATTEMPTS)
+    retried = RetryAfterRobotFault("Retry Action After A Robot Fault", each_action)
     replay = Sequence(
         "Tie Knot From Demonstration",
         memory=True,

@@ -14,7 +14,6 @@ from behaviours.failures import FailureKind
 from behaviours.jobs import JobFailed
 from behaviours.ticking import tick_until_done
 from behaviours.trees import TREE_FACTORIES, create_tree
-from behaviours.trees.tie_knot import ACTION_ATTEMPTS
 from config import load_config
 from manipulation.demonstration import Demonstration, DemonstrationAction, DemonstrationError, TracePosition, save_demonstration
 from perception.endpoints.tees import TouchingEnd
@@ -57,10 +56,10 @@ def inspections(reaching=(TARGET_END,)):
     return [tuple(result(end) for end in ENDS)]
 
 
-def run(services, tmp_path, demo: Demonstration | None = None):
+def run(services, tmp_path, demo: Demonstration | None = None, **session):
     path = tmp_path / "demo.yaml"
     save_demonstration(demo or demonstration(), path)
-    config = load_config(overrides={"session": {"tree": "tie-knot", "demonstration": str(path)}})
+    config = load_config(overrides={"session": {"tree": "tie-knot", "demonstration": str(path), **session}})
     tree = py_trees.trees.BehaviourTree(create_tree(config.session.tree, config))
     tree.setup(services=services)
     return tick_until_done(tree, period_s=0.001, max_ticks=2000), py_trees.blackboard.Blackboard
@@ -227,13 +226,14 @@ def test_an_action_a_robot_fault_interrupted_is_taken_again_from_a_new_look_and_
     assert robot.recoveries == (["reset", "home"] if reason == "protective_stop" else [])
 
 
-def test_an_action_that_faults_on_every_try_ends_the_replay_with_the_fault_after_its_attempts(make_services, tmp_path):
+def test_faults_on_every_try_never_end_the_replay_before_the_sessions_time_limit(make_services, tmp_path):
     robot = FakeRobot()
-    faulted = ScriptedManipulation(robot, [Outcome(ok=False, reason="grasp_missed", message="closed on nothing")] * 10)
+    reasons = ["grasp_missed", "protective_stop", "timeout", "command_failed", "grasp_slipped"] * 10
+    faulted = ScriptedManipulation(robot, [Outcome(ok=False, reason=r, message="injected") for r in reasons])
     services = make_services(perception([0]), faulted, robot)
-    status, board = run(services, tmp_path)
-    assert status == Status.FAILURE and faulted.calls == ["pick_and_place"] * ACTION_ATTEMPTS
-    assert (board.get(keys.FAILURE).kind, board.get(keys.FAILURE).code) == (FailureKind.EXECUTION, "grasp_missed")
+    status, board = run(services, tmp_path, max_minutes=1.0)
+    assert status == Status.FAILURE and board.get(keys.FAILURE).code == "time_limit"
+    assert len(faulted.calls) >= 12 and {m.pick_arc_m for m in faulted.placed} == {0.1}  # action 1, tried 5 s a try for the minute
 
 
 @pytest.mark.parametrize(

@@ -5,7 +5,7 @@
     <SessionTimeLimit name="Knot Tying Session" limit_minutes="{session.max_minutes}">
       <Sequence name="Tie Knot From Demonstration">
         <ReplayDemonstration name="Replay Each Demonstration Action" demonstration="{session.demonstration}">
-          <RetryAfterRobotFault name="Retry Action After A Robot Fault" num_attempts="3">
+          <RetryAfterRobotFault name="Retry Action After A Robot Fault">
             <Sequence name="Demonstration Action">
               <RecoverArms name="Recover Arms"/>
               <Sequence name="Look">
@@ -59,9 +59,7 @@
     </Decorator>
     <Action ID="StartCycle" />
     <Action ID="RecoverArms" />
-    <Decorator ID="RetryAfterRobotFault">
-      <input_port name="num_attempts" type="int" />
-    </Decorator>
+    <Decorator ID="RetryAfterRobotFault" />
     <Action ID="Capture" />
     <Action ID="DetectEndpoints" />
     <Action ID="FindHiddenEnds" />

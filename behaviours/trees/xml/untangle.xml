@@ -152,9 +152,7 @@
     </Decorator>
     <Action ID="StartCycle" />
     <Action ID="RecoverArms" />
-    <Decorator ID="RetryAfterRobotFault">
-      <input_port name="num_attempts" type="int" />
-    </Decorator>
+    <Decorator ID="RetryAfterRobotFault" />
     <Action ID="Capture" />
     <Action ID="DetectEndpoints" />
     <Action ID="FindHiddenEnds" />
