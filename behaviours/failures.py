@@ -70,10 +70,12 @@ class RetryAfterRobotFault(py_trees.decorators.Decorator):
         super().__init__(name=name, child=child)
         self.blackboard = self.attach_blackboard_client(name=name)
         self.blackboard.register_key(keys.FAILURE, access=Access.READ)
+        self.blackboard.register_key(keys.ROBOT_FAULT_RETRIES, access=Access.WRITE)
         self.tries = 0
 
     def initialise(self) -> None:
         self.tries = 0
+        self.blackboard.set(keys.ROBOT_FAULT_RETRIES, 0)
 
     def update(self) -> Status:
         if self.decorated.status != Status.FAILURE:
@@ -83,5 +85,6 @@ class RetryAfterRobotFault(py_trees.decorators.Decorator):
             self.feedback_message = f"not retried: {failure or 'no reason recorded'}"
             return Status.FAILURE
         self.tries += 1
+        self.blackboard.set(keys.ROBOT_FAULT_RETRIES, self.tries)
         self.feedback_message = f"try {self.tries} ended {failure.code}; trying again from a new look"
         return Status.RUNNING

@@ -10,8 +10,9 @@ CYCLE = "/cycle"  # int: untangling cycles started
 ACTIONS = "/actions"  # list of dicts: every manipulation attempted, with its outcome
 STALLED = "/stalled_moves"  # int: moves in a row that left the cable as it was (refused, or the grasp missed)
 LAST_MOVE = "/last_move"  # behaviours.manipulation_actions.LastMove of the last executed move, or None
+ROBOT_FAULT_RETRIES = "/robot_fault_retries"  # int: times the step under Retry After A Robot Fault was taken again since it began
 
-ALL = (OBSERVATION, ENDPOINTS, HIDDEN_ENDS, STATE, FAILURE, UNTANGLED, CYCLE, ACTIONS, STALLED, LAST_MOVE)
+ALL = (OBSERVATION, ENDPOINTS, HIDDEN_ENDS, STATE, FAILURE, UNTANGLED, CYCLE, ACTIONS, STALLED, LAST_MOVE, ROBOT_FAULT_RETRIES)
 
 
 def reset_blackboard() -> None:
@@ -24,3 +25,4 @@ def reset_blackboard() -> None:
     py_trees.blackboard.Blackboard.set(ACTIONS, [])
     py_trees.blackboard.Blackboard.set(STALLED, 0)
     py_trees.blackboard.Blackboard.set(LAST_MOVE, None)
+    py_trees.blackboard.Blackboard.set(ROBOT_FAULT_RETRIES, 0)

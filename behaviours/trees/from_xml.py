@@ -91,6 +91,8 @@ from behaviours.trees.tie_knot import (
     NoCandidateAtAnAdapter,
     PickAndPlace,
     ReplayDemonstration,
+    RobotFaultInterruptedAction,
+    ShowsCrossingsAfterAction,
     ShowsDemonstratedKnot,
     TraceTargetCable,
 )
@@ -197,6 +199,8 @@ OUR_NODES: dict[str, NodeType] = {
     "FindTargetCableFromEndAgainstStrand": NodeType(FindTargetCableFromEndAgainstStrand, "Action"),
     "NoCandidateAtAnAdapter": NodeType(NoCandidateAtAnAdapter, "Condition"),
     "TraceTargetCable": NodeType(TraceTargetCable, "Action"),
+    "RobotFaultInterruptedAction": NodeType(RobotFaultInterruptedAction, "Condition"),
+    "ShowsCrossingsAfterAction": NodeType(ShowsCrossingsAfterAction, "Condition"),
     "MatchesDemonstration": NodeType(MatchesDemonstration, "Condition"),
     "ShowsDemonstratedKnot": NodeType(ShowsDemonstratedKnot, "Condition"),
     "MapAction": NodeType(MapAction, "Action"),

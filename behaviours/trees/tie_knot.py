@@ -6,7 +6,9 @@
         -> Look (Capture, Find Adapters, Detect Endpoints,
               Find Target Cable: From A Free End, else (No Free End's Cable At An Adapter?
               -> Trace Ends Against Strands To The Adapter), Trace Target Cable)
-        -> Matches Demonstration Before Action? -> Map Action -> Pick And Place
+        -> Take The Action Unless An Interrupted Try Finished It:
+             (Robot Fault Interrupted This Action? -> Cable As Demonstrated After This Action?),
+             else (Matches Demonstration Before Action? -> Map Action -> Pick And Place)
     -> Look After The Last Action -> Matches Demonstration After The Last Action? -> Shows The Demonstrated Knot?
 
 The cable to tie is the one whose trace from a free end reaches an adapter (distractor cables lie
@@ -19,7 +21,10 @@ not, the replay stops at once (`postcondition/demonstration_diverged`, naming th
 differs): the action's place among the crossings would be meaningless. An action the robot's fault
 interrupted (a missed or slipped grasp, a command that failed, a protective stop) is taken again
 from a new look, after the arms are recovered; the look's check then tells whether the cable is
-still where the demonstration had it. The tree's shape does not
+still where the demonstration had it. A fault late in a move (a stop as the end is lowered, a slip
+as the held strand is laid back) may come after the move has done its work: where the new look
+shows the crossings the demonstration had after the action, and not those it had before, the
+action counts as taken. The tree's shape does not
 depend on the demonstration (the file is a parameter of `Replay Each Demonstration Action`), so the
 tree ships as a file too (`xml/tie-knot.xml`); the file is read when the tree is built, so a bad one
 stops the session before any motion.
@@ -65,9 +70,29 @@ def create_tie_knot_tree(config: AppConfig) -> py_trees.behaviour.Behaviour:
         children=[
             RecoverArms("Recover Arms"),
             look("Look", ""),
-            MatchesDemonstration("Matches Demonstration Before Action?"),
-            MapAction("Map Action"),
-            PickAndPlace("Pick And Place"),
+            Selector(
+                "Take The Action Unless An Interrupted Try Finished It",
+                memory=True,
+                children=[
+                    Sequence(
+                        "Interrupted Try Finished The Action",
+                        memory=True,
+                        children=[
+                            RobotFaultInterruptedAction("Robot Fault Interrupted This Action?"),
+                            ShowsCrossingsAfterAction("Cable As Demonstrated After This Action?"),
+                        ],
+                    ),
+                    Sequence(
+                        "Take The Action",
+                        memory=True,
+                        children=[
+                            MatchesDemonstration("Matches Demonstration Before Action?"),
+                            MapAction("Map Action"),
+                            PickAndPlace("Pick And Place"),
+                        ],
+                    ),
+                ],
+            ),
         ],
     )
     retried = RetryAfterRobotFault("Retry Action After A Robot Fault", each_action)
@@ -267,6 +292,31 @@ class MatchesDemonstration(ReplayCheck):
         message = f"{when}: the cable shows {seen} crossing(s), the demonstration {expected}"
         report_failure(self, self.blackboard, self.services.record, FailureKind.POSTCONDITION, DIVERGED, message)
         return Status.FAILURE
+
+
+class RobotFaultInterruptedAction(Condition):
+    """An earlier try of this action ended on a robot fault, so the cable may lie where the move left it partway."""
+
+    reads = (keys.ROBOT_FAULT_RETRIES,)
+
+    def check(self):
+        retries = self.blackboard.get(keys.ROBOT_FAULT_RETRIES)
+        return retries > 0, f"{retries} earlier tr{'y' if retries == 1 else 'ies'} of this action ended on a robot fault"
+
+
+class ShowsCrossingsAfterAction(Condition):
+    """The target cable shows the crossings the demonstration had after this action, and not those it had before:
+    a count both share says nothing of whether the move was made, so the action is then taken again."""
+
+    reads = (keys.STATE, DEMONSTRATION, STEP)
+
+    def check(self):
+        demonstration, step = self.blackboard.get(DEMONSTRATION), self.blackboard.get(STEP)
+        before, after = demonstration.crossings_before(step), demonstration.crossings_before(step + 1)
+        seen = self.blackboard.get(keys.STATE).crossing_count
+        holds = seen == after != before
+        verdict = "the action counts as taken" if holds else "the action is still to take"
+        return holds, f"action {step + 1}: {seen} crossing(s); the demonstration {before} before it, {after} after: {verdict}"
 
 
 class ShowsDemonstratedKnot(ReplayCheck):

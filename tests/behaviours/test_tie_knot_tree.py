@@ -226,6 +226,35 @@ def test_an_action_a_robot_fault_interrupted_is_taken_again_from_a_new_look_and_
     assert robot.recoveries == (["reset", "home"] if reason == "protective_stop" else [])
 
 
+@pytest.mark.parametrize("reason", ["grasp_slipped", "protective_stop"])
+def test_an_interrupted_action_whose_new_look_shows_the_crossings_after_it_counts_as_taken(make_services, tmp_path, reason):
+    robot = FakeRobot()
+    faulted = ScriptedManipulation(robot, [Outcome(), Outcome(ok=False, reason=reason, message="injected")])
+    scripted = perception([0, 1, 2, 2, 3])  # the fault came after action 2 had laid its crossing: the new look shows 2, as after it
+    services = make_services(scripted, faulted, robot)
+    status, board = run(services, tmp_path)
+    assert status == Status.SUCCESS and board.get(keys.FAILURE).code == reason
+    first, second, third = demonstration().actions
+    assert [action for action, _ in faulted.mapped] == [first, second, third]  # action 2 not taken again
+    assert faulted.calls == ["pick_and_place"] * 3
+
+
+def test_a_look_showing_the_crossings_after_an_action_no_fault_interrupted_still_diverges(make_services, tmp_path):
+    services = make_services(perception([0, 2]))  # before action 2 the cable already shows what action 2 should make
+    status, board = run(services, tmp_path)
+    assert status == Status.FAILURE and board.get(keys.FAILURE).code == "demonstration_diverged"
+    assert services.manipulation.calls == ["pick_and_place"]
+
+
+def test_an_interrupted_action_whose_new_look_shows_neither_count_stops_the_replay(make_services, tmp_path):
+    robot = FakeRobot()
+    faulted = ScriptedManipulation(robot, [Outcome(), Outcome(ok=False, reason="grasp_slipped", message="injected")])
+    services = make_services(perception([0, 1, 3]), faulted, robot)
+    status, board = run(services, tmp_path)
+    assert status == Status.FAILURE and board.get(keys.FAILURE).code == "demonstration_diverged"
+    assert "before action 2 of 3: the cable shows 3 crossing(s), the demonstration 1" in board.get(keys.FAILURE).message
+
+
 def test_faults_on_every_try_never_end_the_replay_before_the_sessions_time_limit(make_services, tmp_path):
     robot = FakeRobot()
     reasons = ["grasp_missed", "protective_stop", "timeout", "command_failed", "grasp_slipped"] * 10

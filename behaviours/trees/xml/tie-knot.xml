@@ -23,9 +23,17 @@
                 </Fallback>
                 <TraceTargetCable name="Trace Target Cable"/>
               </Sequence>
-              <MatchesDemonstration name="Matches Demonstration Before Action?"/>
-              <MapAction name="Map Action"/>
-              <PickAndPlace name="Pick And Place"/>
+              <Fallback name="Take The Action Unless An Interrupted Try Finished It">
+                <Sequence name="Interrupted Try Finished The Action">
+                  <RobotFaultInterruptedAction name="Robot Fault Interrupted This Action?"/>
+                  <ShowsCrossingsAfterAction name="Cable As Demonstrated After This Action?"/>
+                </Sequence>
+                <Sequence name="Take The Action">
+                  <MatchesDemonstration name="Matches Demonstration Before Action?"/>
+                  <MapAction name="Map Action"/>
+                  <PickAndPlace name="Pick And Place"/>
+                </Sequence>
+              </Fallback>
             </Sequence>
           </RetryAfterRobotFault>
         </ReplayDemonstration>
@@ -123,6 +131,8 @@
     <Action ID="FindTargetCableFromEndAgainstStrand" />
     <Condition ID="NoCandidateAtAnAdapter" />
     <Action ID="TraceTargetCable" />
+    <Condition ID="RobotFaultInterruptedAction" />
+    <Condition ID="ShowsCrossingsAfterAction" />
     <Condition ID="MatchesDemonstration" />
     <Condition ID="ShowsDemonstratedKnot" />
     <Action ID="MapAction" />

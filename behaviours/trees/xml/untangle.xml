@@ -216,6 +216,8 @@
     <Action ID="FindTargetCableFromEndAgainstStrand" />
     <Condition ID="NoCandidateAtAnAdapter" />
     <Action ID="TraceTargetCable" />
+    <Condition ID="RobotFaultInterruptedAction" />
+    <Condition ID="ShowsCrossingsAfterAction" />
     <Condition ID="MatchesDemonstration" />
     <Condition ID="ShowsDemonstratedKnot" />
     <Action ID="MapAction" />
