@@ -94,6 +94,7 @@ from behaviours.trees.tie_knot import (
     RobotFaultInterruptedAction,
     ShowsCrossingsAfterAction,
     ShowsDemonstratedKnot,
+    StartOverAtTheStart,
     TraceTargetCable,
 )
 from config import AppConfig
@@ -194,6 +195,7 @@ OUR_NODES: dict[str, NodeType] = {
     "EveryTraceAtAnAdapter": NodeType(EveryTraceAtAnAdapter, "Condition"),
     "EachAdapterReachedOnce": NodeType(EachAdapterReachedOnce, "Condition"),
     "ReportIncomplete": NodeType(ReportIncomplete, "Action"),
+    "StartOverAtTheStart": NodeType(StartOverAtTheStart, "Decorator"),
     "ReplayDemonstration": NodeType(ReplayDemonstration, "Decorator", {"demonstration": Attribute(str)}),
     "FindTargetCable": NodeType(FindTargetCable, "Action"),
     "FindTargetCableFromEndAgainstStrand": NodeType(FindTargetCableFromEndAgainstStrand, "Action"),
