@@ -94,7 +94,6 @@ from behaviours.trees.tie_knot import (
     RobotFaultInterruptedAction,
     ShowsCrossingsAfterAction,
     ShowsDemonstratedKnot,
-    StartOverAtTheStart,
     TraceTargetCable,
 )
 from config import AppConfig
@@ -195,7 +194,6 @@ OUR_NODES: dict[str, NodeType] = {
     "EveryTraceAtAnAdapter": NodeType(EveryTraceAtAnAdapter, "Condition"),
     "EachAdapterReachedOnce": NodeType(EachAdapterReachedOnce, "Condition"),
     "ReportIncomplete": NodeType(ReportIncomplete, "Action"),
-    "StartOverAtTheStart": NodeType(StartOverAtTheStart, "Decorator"),
     "ReplayDemonstration": NodeType(ReplayDemonstration, "Decorator", {"demonstration": Attribute(str)}),
     "FindTargetCable": NodeType(FindTargetCable, "Action"),
     "FindTargetCableFromEndAgainstStrand": NodeType(FindTargetCableFromEndAgainstStrand, "Action"),

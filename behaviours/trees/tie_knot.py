@@ -1,16 +1,15 @@
 """The knot-tying tree: replay a demonstration's pick-and-place actions on the cable as it lies now (HANDLOOM's knot tying).
 
-    Start Over Where The Cable Is Back At The Start (until the session's time limit):
-      Replay Each Demonstration Action (once per action of the file),
-        Retry Action After A Robot Fault (until the session's time limit):
-          Recover Arms
-          -> Look (Capture, Find Adapters, Detect Endpoints,
-                Find Target Cable: From A Free End, else (No Free End's Cable At An Adapter?
-                -> Trace Ends Against Strands To The Adapter), Trace Target Cable)
-          -> Take The Action Unless An Interrupted Try Finished It:
-               (Robot Fault Interrupted This Action? -> Cable As Demonstrated After This Action?),
-               else (Matches Demonstration Before Action? -> Map Action -> Pick And Place)
-      -> Look After The Last Action -> Matches Demonstration After The Last Action? -> Shows The Demonstrated Knot?
+    Replay Each Demonstration Action (once per action of the file),
+      Retry Action After A Robot Fault (until the session's time limit):
+        Recover Arms
+        -> Look (Capture, Find Adapters, Detect Endpoints,
+              Find Target Cable: From A Free End, else (No Free End's Cable At An Adapter?
+              -> Trace Ends Against Strands To The Adapter), Trace Target Cable)
+        -> Take The Action Unless An Interrupted Try Finished It:
+             (Robot Fault Interrupted This Action? -> Cable As Demonstrated After This Action?),
+             else (Matches Demonstration Before Action? -> Map Action -> Pick And Place)
+    -> Look After The Last Action -> Matches Demonstration After The Last Action? -> Shows The Demonstrated Knot?
 
 The cable to tie is the one whose trace from a free end reaches an adapter (distractor cables lie
 loose beside it), traced from that free end as the demonstration was. An end that runs into another
@@ -25,8 +24,7 @@ from a new look, after the arms are recovered; the look's check then tells wheth
 still where the demonstration had it. A fault late in a move (a stop as the end is lowered, a slip
 as the held strand is laid back) may come after the move has done its work: where the new look
 shows the crossings the demonstration had after the action, and not those it had before, the
-action counts as taken. A replay that diverged with the cable showing the crossings the demonstration
-began with (a loop the pass under pulled out) starts over from the first action. The tree's shape does not
+action counts as taken. The tree's shape does not
 depend on the demonstration (the file is a parameter of `Replay Each Demonstration Action`), so the
 tree ships as a file too (`xml/tie-knot.xml`); the file is read when the tree is built, so a bad one
 stops the session before any motion.
@@ -43,7 +41,7 @@ from py_trees.decorators import Repeat
 
 from behaviours import keys
 from behaviours.conditions import Condition
-from behaviours.failures import FailureKind, FailureReason, RetryAfterRobotFault, RetryOnFailure, report_failure
+from behaviours.failures import FailureKind, RetryAfterRobotFault, report_failure
 from behaviours.jobs import JobBehaviour, JobFailed
 from behaviours.manipulation_actions import ManipulationAction, RecoverArms
 from behaviours.perception_actions import DetectEndpoints, timed_compute
@@ -60,7 +58,6 @@ TARGET_CANDIDATES = "/target_candidates"  # perception.inspection.InspectionResu
 DEMONSTRATION = "/demonstration"  # manipulation.demonstration.Demonstration being replayed
 STEP = "/demonstration_step"  # index of the action about to run (len(actions) once the last has run)
 MAPPED_ACTION = "/mapped_action"  # manipulation.demonstration_mapping.MappedAction of the action about to run
-RESTARTS = "/demonstration_restarts"  # int: times the replay started over from its first action
 DIVERGED = "demonstration_diverged"  # the failure code of a cable no longer in the demonstration's state
 KNOT_NOT_SEEN = "knot_not_seen"  # the failure code of a last look whose knot is not the demonstrated one
 
@@ -109,8 +106,7 @@ def create_tie_knot_tree(config: AppConfig) -> py_trees.behaviour.Behaviour:
             ShowsDemonstratedKnot("Shows The Demonstrated Knot?"),
         ],
     )
-    again = StartOverAtTheStart("Start Over Where The Cable Is Back At The Start", replay)
-    return SessionTimeLimit("Knot Tying Session", again, limit_s=60.0 * config.session.max_minutes)
+    return SessionTimeLimit("Knot Tying Session", replay, limit_s=60.0 * config.session.max_minutes)
 
 
 def look(name: str, suffix: str) -> py_trees.behaviour.Behaviour:
@@ -179,25 +175,6 @@ class ReplayDemonstration(Repeat):
         count = self.num_success
         done = f"action {self.success + 1} of {count}" if self.success < count else f"all {count} actions replayed"
         self.feedback_message = f"{self.demonstration.knot}: {done}"
-
-
-class StartOverAtTheStart(RetryOnFailure):
-    """The replay again from its first action where it diverged with the cable showing the crossings the
-    demonstration began with: a loop the pass under pulled out, or a fault undid, leaves a cable the first action
-    can start on again. A cable that diverged any other way is in no state the demonstration knows."""
-
-    tries_key = RESTARTS
-    what = "the demonstration's first action"
-
-    def __init__(self, name: str, child: py_trees.behaviour.Behaviour):
-        super().__init__(name, child)
-        for key in (keys.STATE, DEMONSTRATION):
-            self.blackboard.register_key(key, access=Access.READ)
-
-    def retries(self, failure: FailureReason) -> bool:
-        if failure.code != DIVERGED:
-            return False
-        return self.blackboard.get(keys.STATE).crossing_count == self.blackboard.get(DEMONSTRATION).crossings_before(0)
 
 
 class FindTargetCable(InspectionJob):

@@ -168,26 +168,6 @@ def test_a_cable_that_diverges_from_the_demonstration_stops_the_replay_naming_th
     assert failure.message == "before action 3 of 3: the cable shows 1 crossing(s), the demonstration 2"
 
 
-def test_a_replay_that_leaves_the_cable_as_it_began_starts_over_from_the_first_action_and_ties(make_services, tmp_path):
-    scripted = perception([0, 1, 2, 0, 0, 1, 2, 3])  # the last action pulled the loop out: 0 crossings, as at the start
-    services = make_services(scripted)
-    status, board = run(services, tmp_path)
-    assert status == Status.SUCCESS
-    first, second, third = demonstration().actions
-    assert [action for action, _ in services.manipulation.mapped] == [first, second, third] * 2
-    failures = [(f["code"], f["message"]) for kind, f in services.record.events if kind == "failure"]
-    assert failures == [("demonstration_diverged", "after the last action (3): the cable shows 0 crossing(s), the demonstration 3")]
-    assert board.get("/demonstration_restarts") == 1
-
-
-def test_a_replay_that_keeps_pulling_its_loop_out_starts_over_until_the_sessions_time_limit(make_services, tmp_path):
-    scripted = perception([0, 1, 0] * 40)
-    services = make_services(scripted)
-    status, board = run(services, tmp_path, max_minutes=1.0)
-    assert status == Status.FAILURE and board.get(keys.FAILURE).code == "time_limit"
-    assert board.get("/demonstration_restarts") >= 3  # about 12 s a start: two moves and three looks
-
-
 def test_a_first_look_unlike_the_demonstrations_start_moves_nothing(make_services, tmp_path):
     services = make_services(perception([2]))
     status, board = run(services, tmp_path)

@@ -138,7 +138,6 @@
     <Condition ID="EveryTraceAtAnAdapter" />
     <Condition ID="EachAdapterReachedOnce" />
     <Action ID="ReportIncomplete" />
-    <Decorator ID="StartOverAtTheStart" />
     <Decorator ID="ReplayDemonstration">
       <input_port name="demonstration" type="std::string" />
     </Decorator>

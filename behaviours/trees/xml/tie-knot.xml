@@ -3,60 +3,58 @@
 <root BTCPP_format="4" main_tree_to_execute="TieKnot">
   <BehaviorTree ID="TieKnot">
     <SessionTimeLimit name="Knot Tying Session" limit_minutes="{session.max_minutes}">
-      <StartOverAtTheStart name="Start Over Where The Cable Is Back At The Start">
-        <Sequence name="Tie Knot From Demonstration">
-          <ReplayDemonstration name="Replay Each Demonstration Action" demonstration="{session.demonstration}">
-            <RetryAfterRobotFault name="Retry Action After A Robot Fault">
-              <Sequence name="Demonstration Action">
-                <RecoverArms name="Recover Arms"/>
-                <Sequence name="Look">
-                  <RetryUntilSuccessful name="Retry Capture" num_attempts="3">
-                    <Capture name="Capture"/>
-                  </RetryUntilSuccessful>
-                  <FindAdapters name="Find Adapters"/>
-                  <DetectEndpoints name="Detect Endpoints"/>
-                  <Fallback name="Find Target Cable">
-                    <FindTargetCable name="Target Cable From A Free End"/>
-                    <Sequence name="Target Cable From An End Against A Strand">
-                      <NoCandidateAtAnAdapter name="No Free End's Cable At An Adapter?"/>
-                      <FindTargetCableFromEndAgainstStrand name="Trace Ends Against Strands To The Adapter"/>
-                    </Sequence>
-                  </Fallback>
-                  <TraceTargetCable name="Trace Target Cable"/>
-                </Sequence>
-                <Fallback name="Take The Action Unless An Interrupted Try Finished It">
-                  <Sequence name="Interrupted Try Finished The Action">
-                    <RobotFaultInterruptedAction name="Robot Fault Interrupted This Action?"/>
-                    <ShowsCrossingsAfterAction name="Cable As Demonstrated After This Action?"/>
-                  </Sequence>
-                  <Sequence name="Take The Action">
-                    <MatchesDemonstration name="Matches Demonstration Before Action?"/>
-                    <MapAction name="Map Action"/>
-                    <PickAndPlace name="Pick And Place"/>
+      <Sequence name="Tie Knot From Demonstration">
+        <ReplayDemonstration name="Replay Each Demonstration Action" demonstration="{session.demonstration}">
+          <RetryAfterRobotFault name="Retry Action After A Robot Fault">
+            <Sequence name="Demonstration Action">
+              <RecoverArms name="Recover Arms"/>
+              <Sequence name="Look">
+                <RetryUntilSuccessful name="Retry Capture" num_attempts="3">
+                  <Capture name="Capture"/>
+                </RetryUntilSuccessful>
+                <FindAdapters name="Find Adapters"/>
+                <DetectEndpoints name="Detect Endpoints"/>
+                <Fallback name="Find Target Cable">
+                  <FindTargetCable name="Target Cable From A Free End"/>
+                  <Sequence name="Target Cable From An End Against A Strand">
+                    <NoCandidateAtAnAdapter name="No Free End's Cable At An Adapter?"/>
+                    <FindTargetCableFromEndAgainstStrand name="Trace Ends Against Strands To The Adapter"/>
                   </Sequence>
                 </Fallback>
+                <TraceTargetCable name="Trace Target Cable"/>
               </Sequence>
-            </RetryAfterRobotFault>
-          </ReplayDemonstration>
-          <Sequence name="Look After The Last Action">
-            <RetryUntilSuccessful name="Retry Capture After The Last Action" num_attempts="3">
-              <Capture name="Capture After The Last Action"/>
-            </RetryUntilSuccessful>
-            <FindAdapters name="Find Adapters After The Last Action"/>
-            <DetectEndpoints name="Detect Endpoints After The Last Action"/>
-            <Fallback name="Find Target Cable After The Last Action">
-              <FindTargetCable name="Target Cable From A Free End After The Last Action"/>
-              <Sequence name="Target Cable From An End Against A Strand After The Last Action">
-                <NoCandidateAtAnAdapter name="No Free End's Cable At An Adapter After The Last Action?"/>
-                <FindTargetCableFromEndAgainstStrand name="Trace Ends Against Strands To The Adapter After The Last Action"/>
-              </Sequence>
-            </Fallback>
-            <TraceTargetCable name="Trace Target Cable After The Last Action"/>
-          </Sequence>
-          <MatchesDemonstration name="Matches Demonstration After The Last Action?"/>
-          <ShowsDemonstratedKnot name="Shows The Demonstrated Knot?"/>
+              <Fallback name="Take The Action Unless An Interrupted Try Finished It">
+                <Sequence name="Interrupted Try Finished The Action">
+                  <RobotFaultInterruptedAction name="Robot Fault Interrupted This Action?"/>
+                  <ShowsCrossingsAfterAction name="Cable As Demonstrated After This Action?"/>
+                </Sequence>
+                <Sequence name="Take The Action">
+                  <MatchesDemonstration name="Matches Demonstration Before Action?"/>
+                  <MapAction name="Map Action"/>
+                  <PickAndPlace name="Pick And Place"/>
+                </Sequence>
+              </Fallback>
+            </Sequence>
+          </RetryAfterRobotFault>
+        </ReplayDemonstration>
+        <Sequence name="Look After The Last Action">
+          <RetryUntilSuccessful name="Retry Capture After The Last Action" num_attempts="3">
+            <Capture name="Capture After The Last Action"/>
+          </RetryUntilSuccessful>
+          <FindAdapters name="Find Adapters After The Last Action"/>
+          <DetectEndpoints name="Detect Endpoints After The Last Action"/>
+          <Fallback name="Find Target Cable After The Last Action">
+            <FindTargetCable name="Target Cable From A Free End After The Last Action"/>
+            <Sequence name="Target Cable From An End Against A Strand After The Last Action">
+              <NoCandidateAtAnAdapter name="No Free End's Cable At An Adapter After The Last Action?"/>
+              <FindTargetCableFromEndAgainstStrand name="Trace Ends Against Strands To The Adapter After The Last Action"/>
+            </Sequence>
+          </Fallback>
+          <TraceTargetCable name="Trace Target Cable After The Last Action"/>
         </Sequence>
-      </StartOverAtTheStart>
+        <MatchesDemonstration name="Matches Demonstration After The Last Action?"/>
+        <ShowsDemonstratedKnot name="Shows The Demonstrated Knot?"/>
+      </Sequence>
     </SessionTimeLimit>
   </BehaviorTree>
 
@@ -126,7 +124,6 @@
     <Condition ID="EveryTraceAtAnAdapter" />
     <Condition ID="EachAdapterReachedOnce" />
     <Action ID="ReportIncomplete" />
-    <Decorator ID="StartOverAtTheStart" />
     <Decorator ID="ReplayDemonstration">
       <input_port name="demonstration" type="std::string" />
     </Decorator>

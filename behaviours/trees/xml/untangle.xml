@@ -209,7 +209,6 @@
     <Condition ID="EveryTraceAtAnAdapter" />
     <Condition ID="EachAdapterReachedOnce" />
     <Action ID="ReportIncomplete" />
-    <Decorator ID="StartOverAtTheStart" />
     <Decorator ID="ReplayDemonstration">
       <input_port name="demonstration" type="std::string" />
     </Decorator>
