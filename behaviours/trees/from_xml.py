@@ -90,6 +90,7 @@ from behaviours.trees.tie_knot import (
     MatchesDemonstration,
     NoCandidateAtAnAdapter,
     PickAndPlace,
+    PlaceWhereTheFirstTryAimed,
     ReplayDemonstration,
     RobotFaultInterruptedAction,
     ShowsCrossingsAfterAction,
@@ -204,6 +205,7 @@ OUR_NODES: dict[str, NodeType] = {
     "MatchesDemonstration": NodeType(MatchesDemonstration, "Condition"),
     "ShowsDemonstratedKnot": NodeType(ShowsDemonstratedKnot, "Condition"),
     "MapAction": NodeType(MapAction, "Action"),
+    "PlaceWhereTheFirstTryAimed": NodeType(PlaceWhereTheFirstTryAimed, "Action"),
     "PickAndPlace": NodeType(PickAndPlace, "Action"),
 }
 

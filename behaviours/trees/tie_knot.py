@@ -8,7 +8,8 @@
               -> Trace Ends Against Strands To The Adapter), Trace Target Cable)
         -> Take The Action Unless An Interrupted Try Finished It:
              (Robot Fault Interrupted This Action? -> Cable As Demonstrated After This Action?),
-             else (Matches Demonstration Before Action? -> Map Action -> Pick And Place)
+             else (Matches Demonstration Before Action? -> Map Action -> Place Where The First Try Aimed
+                   -> Pick And Place)
     -> Look After The Last Action -> Matches Demonstration After The Last Action? -> Shows The Demonstrated Knot?
 
 The cable to tie is the one whose trace from a free end reaches an adapter (distractor cables lie
@@ -24,7 +25,9 @@ from a new look, after the arms are recovered; the look's check then tells wheth
 still where the demonstration had it. A fault late in a move (a stop as the end is lowered, a slip
 as the held strand is laid back) may come after the move has done its work: where the new look
 shows the crossings the demonstration had after the action, and not those it had before, the
-action counts as taken. The tree's shape does not
+action counts as taken. Where it does not, the action is mapped again for the new trace, but its place
+stays where the first try aimed: the place is a displacement from the pick, so a move that had carried
+the pick partway would otherwise be carried that far again. The tree's shape does not
 depend on the demonstration (the file is a parameter of `Replay Each Demonstration Action`), so the
 tree ships as a file too (`xml/tie-knot.xml`); the file is read when the tree is built, so a bad one
 stops the session before any motion.
@@ -32,6 +35,7 @@ stops the session before any motion.
 
 from __future__ import annotations
 
+import dataclasses
 import threading
 
 import py_trees
@@ -58,6 +62,7 @@ TARGET_CANDIDATES = "/target_candidates"  # perception.inspection.InspectionResu
 DEMONSTRATION = "/demonstration"  # manipulation.demonstration.Demonstration being replayed
 STEP = "/demonstration_step"  # index of the action about to run (len(actions) once the last has run)
 MAPPED_ACTION = "/mapped_action"  # manipulation.demonstration_mapping.MappedAction of the action about to run
+FIRST_TRY_PLACE = "/first_try_place"  # (x, y) the first try of the action about to run put its pick down at
 DIVERGED = "demonstration_diverged"  # the failure code of a cable no longer in the demonstration's state
 KNOT_NOT_SEEN = "knot_not_seen"  # the failure code of a last look whose knot is not the demonstrated one
 
@@ -88,6 +93,7 @@ def create_tie_knot_tree(config: AppConfig) -> py_trees.behaviour.Behaviour:
                         children=[
                             MatchesDemonstration("Matches Demonstration Before Action?"),
                             MapAction("Map Action"),
+                            PlaceWhereTheFirstTryAimed("Place Where The First Try Aimed"),
                             PickAndPlace("Pick And Place"),
                         ],
                     ),
@@ -369,6 +375,34 @@ class MapAction(JobBehaviour):
         self.feedback_message = (
             f"action {step + 1} of {count}, {mapped.arm} arm: pick {pick} {mapped.pick_arc_m:.2f} m along, place {place}{under}"
         )
+        return Status.SUCCESS
+
+
+class PlaceWhereTheFirstTryAimed(py_trees.behaviour.Behaviour):
+    """The place of a retried action is the one its first try aimed at, its pick and held strand found anew.
+
+    The demonstration stores a place as a displacement from the pick. After a fault partway through
+    the carry, the pick lies nearer the place, and the displacement from there would overshoot it by
+    as far as the interrupted carry had got (a loop laid an action early).
+    """
+
+    def __init__(self, name: str):
+        super().__init__(name)
+        self.blackboard = self.attach_blackboard_client(name=name)
+        self.blackboard.register_key(keys.ROBOT_FAULT_RETRIES, access=Access.READ)
+        for key in (MAPPED_ACTION, FIRST_TRY_PLACE):
+            self.blackboard.register_key(key, access=Access.WRITE)
+
+    def update(self) -> Status:
+        mapped = self.blackboard.get(MAPPED_ACTION)
+        if self.blackboard.get(keys.ROBOT_FAULT_RETRIES) == 0:
+            self.blackboard.set(FIRST_TRY_PLACE, mapped.place_px)
+            self.feedback_message = "first try: the place as mapped"
+            return Status.SUCCESS
+        place = self.blackboard.get(FIRST_TRY_PLACE)
+        self.blackboard.set(MAPPED_ACTION, dataclasses.replace(mapped, place_px=place))
+        x, y = place
+        self.feedback_message = f"a retry: place at ({x:.0f}, {y:.0f}), where the first try aimed, not the new mapping's"
         return Status.SUCCESS
 
 

@@ -1,5 +1,6 @@
 """The tie-knot tree with scripted perception and manipulation: it replays each action and stops when the cable diverges."""
 
+import dataclasses
 import time
 from types import SimpleNamespace
 
@@ -253,6 +254,29 @@ def test_an_interrupted_action_whose_new_look_shows_neither_count_stops_the_repl
     status, board = run(services, tmp_path)
     assert status == Status.FAILURE and board.get(keys.FAILURE).code == "demonstration_diverged"
     assert "before action 2 of 3: the cable shows 3 crossing(s), the demonstration 1" in board.get(keys.FAILURE).message
+
+
+def test_a_retried_action_puts_its_pick_down_where_the_first_try_aimed_and_finds_its_pick_anew(make_services, tmp_path):
+    robot = FakeRobot()
+    faulted = ScriptedManipulation(robot, [Outcome(), Outcome(ok=False, reason="command_failed", message="injected")])
+    mapping = faulted.map_action
+
+    def moved_on(state, action, *, by):  # each look finds the pick 10 px farther along: the interrupted carry moved it
+        mapped = mapping(state, action, by=by)
+        shift = 10.0 * (len(faulted.mapped) - 1)
+        return dataclasses.replace(
+            mapped,
+            pick_px=(mapped.pick_px[0] + shift, mapped.pick_px[1]),
+            place_px=(mapped.place_px[0] + shift, mapped.place_px[1]),
+        )
+
+    faulted.map_action = moved_on
+    services = make_services(perception([0, 1, 1, 2, 3]), faulted, robot)
+    status, board = run(services, tmp_path)
+    assert status == Status.SUCCESS
+    first_try, retry = faulted.placed[1], faulted.placed[2]  # action 2, before and after the fault
+    assert retry.place_px == first_try.place_px and retry.pick_px == (first_try.pick_px[0] + 10.0, first_try.pick_px[1])
+    assert faulted.placed[3].place_px == (0.3 + 0.05 + 30.0, 1.3)  # action 3, a first try: the place as mapped
 
 
 def test_faults_on_every_try_never_end_the_replay_before_the_sessions_time_limit(make_services, tmp_path):

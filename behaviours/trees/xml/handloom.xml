@@ -150,6 +150,7 @@
     <Condition ID="MatchesDemonstration" />
     <Condition ID="ShowsDemonstratedKnot" />
     <Action ID="MapAction" />
+    <Action ID="PlaceWhereTheFirstTryAimed" />
     <Action ID="PickAndPlace" />
   </TreeNodesModel>
 </root>

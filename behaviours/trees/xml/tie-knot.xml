@@ -31,6 +31,7 @@
                 <Sequence name="Take The Action">
                   <MatchesDemonstration name="Matches Demonstration Before Action?"/>
                   <MapAction name="Map Action"/>
+                  <PlaceWhereTheFirstTryAimed name="Place Where The First Try Aimed"/>
                   <PickAndPlace name="Pick And Place"/>
                 </Sequence>
               </Fallback>
@@ -136,6 +137,7 @@
     <Condition ID="MatchesDemonstration" />
     <Condition ID="ShowsDemonstratedKnot" />
     <Action ID="MapAction" />
+    <Action ID="PlaceWhereTheFirstTryAimed" />
     <Action ID="PickAndPlace" />
   </TreeNodesModel>
 </root>
