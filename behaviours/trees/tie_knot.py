@@ -62,7 +62,7 @@ TARGET_CANDIDATES = "/target_candidates"  # perception.inspection.InspectionResu
 DEMONSTRATION = "/demonstration"  # manipulation.demonstration.Demonstration being replayed
 STEP = "/demonstration_step"  # index of the action about to run (len(actions) once the last has run)
 MAPPED_ACTION = "/mapped_action"  # manipulation.demonstration_mapping.MappedAction of the action about to run
-FIRST_TRY_PLACE = "/first_try_place"  # (x, y) the first try of the action about to run put its pick down at
+FIRST_TRY_PLACE = "/first_try_place"  # (step, (x, y)): where the first mapped try of action `step` put its pick down
 DIVERGED = "demonstration_diverged"  # the failure code of a cable no longer in the demonstration's state
 KNOT_NOT_SEEN = "knot_not_seen"  # the failure code of a last look whose knot is not the demonstrated one
 
@@ -389,17 +389,19 @@ class PlaceWhereTheFirstTryAimed(py_trees.behaviour.Behaviour):
     def __init__(self, name: str):
         super().__init__(name)
         self.blackboard = self.attach_blackboard_client(name=name)
-        self.blackboard.register_key(keys.ROBOT_FAULT_RETRIES, access=Access.READ)
+        for key in (keys.ROBOT_FAULT_RETRIES, STEP):
+            self.blackboard.register_key(key, access=Access.READ)
         for key in (MAPPED_ACTION, FIRST_TRY_PLACE):
             self.blackboard.register_key(key, access=Access.WRITE)
 
     def update(self) -> Status:
-        mapped = self.blackboard.get(MAPPED_ACTION)
-        if self.blackboard.get(keys.ROBOT_FAULT_RETRIES) == 0:
-            self.blackboard.set(FIRST_TRY_PLACE, mapped.place_px)
+        mapped, step = self.blackboard.get(MAPPED_ACTION), self.blackboard.get(STEP)
+        first = self.blackboard.get(FIRST_TRY_PLACE) if self.blackboard.exists(FIRST_TRY_PLACE) else None
+        if self.blackboard.get(keys.ROBOT_FAULT_RETRIES) == 0 or first is None or first[0] != step:
+            self.blackboard.set(FIRST_TRY_PLACE, (step, mapped.place_px))
             self.feedback_message = "first try: the place as mapped"
             return Status.SUCCESS
-        place = self.blackboard.get(FIRST_TRY_PLACE)
+        place = first[1]
         self.blackboard.set(MAPPED_ACTION, dataclasses.replace(mapped, place_px=place))
         x, y = place
         self.feedback_message = f"a retry: place at ({x:.0f}, {y:.0f}), where the first try aimed, not the new mapping's"

@@ -279,6 +279,21 @@ def test_a_retried_action_puts_its_pick_down_where_the_first_try_aimed_and_finds
     assert faulted.placed[3].place_px == (0.3 + 0.05 + 30.0, 1.3)  # action 3, a first try: the place as mapped
 
 
+def test_a_retry_whose_first_try_never_reached_its_mapping_keeps_its_own_place_not_the_last_actions():
+    from behaviours.trees.tie_knot import FIRST_TRY_PLACE, MAPPED_ACTION, STEP, PlaceWhereTheFirstTryAimed
+    from manipulation.demonstration_mapping import MappedAction
+
+    keys.reset_blackboard()
+    board = py_trees.blackboard.Blackboard
+    mapped = MappedAction(pick_px=(10.0, 10.0), place_px=(40.0, 50.0), pick_arc_m=0.1, arm="left", lift_m=0.05)
+    for key, value in ((MAPPED_ACTION, mapped), (STEP, 1), (keys.ROBOT_FAULT_RETRIES, 1), (FIRST_TRY_PLACE, (0, (5.0, 5.0)))):
+        board.set(key, value)  # a fault before action 2's mapping (its arms' recovery failed): the place kept is action 1's
+    node = PlaceWhereTheFirstTryAimed("Place Where The First Try Aimed")
+    node.tick_once()
+    assert node.status == Status.SUCCESS and board.get(MAPPED_ACTION).place_px == (40.0, 50.0)
+    assert board.get(FIRST_TRY_PLACE) == (1, (40.0, 50.0))
+
+
 def test_faults_on_every_try_never_end_the_replay_before_the_sessions_time_limit(make_services, tmp_path):
     robot = FakeRobot()
     reasons = ["grasp_missed", "protective_stop", "timeout", "command_failed", "grasp_slipped"] * 10
