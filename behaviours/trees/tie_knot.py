@@ -389,15 +389,14 @@ class PlaceWhereTheFirstTryAimed(py_trees.behaviour.Behaviour):
     def __init__(self, name: str):
         super().__init__(name)
         self.blackboard = self.attach_blackboard_client(name=name)
-        for key in (keys.ROBOT_FAULT_RETRIES, STEP):
-            self.blackboard.register_key(key, access=Access.READ)
+        self.blackboard.register_key(STEP, access=Access.READ)
         for key in (MAPPED_ACTION, FIRST_TRY_PLACE):
             self.blackboard.register_key(key, access=Access.WRITE)
 
     def update(self) -> Status:
         mapped, step = self.blackboard.get(MAPPED_ACTION), self.blackboard.get(STEP)
         first = self.blackboard.get(FIRST_TRY_PLACE) if self.blackboard.exists(FIRST_TRY_PLACE) else None
-        if self.blackboard.get(keys.ROBOT_FAULT_RETRIES) == 0 or first is None or first[0] != step:
+        if first is None or first[0] != step:  # this action's first mapping: no earlier try of it aimed anywhere
             self.blackboard.set(FIRST_TRY_PLACE, (step, mapped.place_px))
             self.feedback_message = "first try: the place as mapped"
             return Status.SUCCESS
