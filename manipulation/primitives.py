@@ -389,12 +389,25 @@ def plan_pick_and_place(
                 *_put_down_steps(workspace, above, [(hold_arm, hold.position_m[:2], hold.yaw_rad)]),
                 Home(),
             )
-            held = {"hold_arm": hold_arm, "hold_m": hold.position_m, "hold_lift_m": float(hold_lift_m)}
+            held = {
+                "hold_arm": hold_arm,
+                "hold_m": hold.position_m,
+                "hold_lift_m": float(hold_lift_m),
+                "hold_slide_m": _slide_m(workspace, trace, hold_px, hold_xy),
+            }
             plan = _checked(Plan("pick_and_place", steps, workspace, robot_config, parameters | held))
         if isinstance(plan, Plan):
             return plan
         first = first or plan
     return first
+
+
+def _slide_m(workspace: Workspace, trace: np.ndarray | None, asked_px, used_px) -> float:
+    """How far along the trace (m, toward its end) a hold was moved from where it was asked: the record shows the arms' room decided it."""
+    if trace is None:
+        return 0.0
+    arc = [project_onto_trace(trace, np.asarray(xy, dtype=float).reshape(-1))[1] for xy in (asked_px, used_px)]
+    return float((arc[1] - arc[0]) / workspace.px_per_m)
 
 
 def _along_trace(workspace: Workspace, trace: np.ndarray | None, xy_px, max_slide_m: float):

@@ -258,6 +258,7 @@ def test_a_pass_under_holds_the_other_strand_up_while_the_pick_is_carried_beneat
     plan = plan_under(hold_px=_px(workspace, (0.15, 0.1)), hold_lift_m=0.09)
     assert isinstance(plan, Plan), plan
     assert (plan.parameters["arm"], plan.parameters["hold_arm"]) == ("left", "right")
+    assert plan.parameters["hold_slide_m"] == 0.0  # held where asked
     held, carried = _target(plan, "hold strand up", "right"), _target(plan, "carry under", "left")
     assert held[2] == pytest.approx(0.004 + 0.09, abs=0.003) and carried[2] == pytest.approx(0.004 + 0.011, abs=0.003)
     grasps = [i for i, s in enumerate(plan.steps) if isinstance(s, Grasp)]
@@ -297,6 +298,7 @@ def test_a_held_strand_too_near_the_carried_end_is_held_farther_along_the_trace(
     assert isinstance(plan, Plan), plan
     held_x = plan.parameters["hold_m"][0]
     assert -0.1 + config.robot.min_arm_separation_m <= held_x <= -0.06 + MAX_HOLD_SLIDE_M + 0.002  # just far enough, along the cable
+    assert plan.parameters["hold_slide_m"] == pytest.approx(held_x + 0.06, abs=0.002)  # the record says how far, and which way
 
 
 def test_perturbation_offset_stays_in_the_ten_cm_square(workspace, config, observe, straight_cable):
