@@ -370,7 +370,7 @@ def plan_pick_and_place(
     hold_arm = next(other for other in ARMS if other != arm)
     above = replace(robot_config, lift_height_m=hold_lift_m)  # approach and retreat above the held strand's height
     first = None
-    for hold_xy in _along_trace(workspace, trace, hold_px, MAX_HOLD_SLIDE_M):
+    for slide_px, hold_xy in _along_trace(workspace, trace, hold_px, MAX_HOLD_SLIDE_M):
         hold = _grasp(observation, workspace, hold_xy, trace)
         if isinstance(hold, PlanFailure):
             plan = PlanFailure(hold.reason, f"the held strand: {hold.message}")
@@ -393,7 +393,7 @@ def plan_pick_and_place(
                 "hold_arm": hold_arm,
                 "hold_m": hold.position_m,
                 "hold_lift_m": float(hold_lift_m),
-                "hold_slide_m": _slide_m(workspace, trace, hold_px, hold_xy),
+                "hold_slide_m": slide_px / workspace.px_per_m,  # the arms' room moved the hold this far along the trace
             }
             plan = _checked(Plan("pick_and_place", steps, workspace, robot_config, parameters | held))
         if isinstance(plan, Plan):
@@ -402,26 +402,19 @@ def plan_pick_and_place(
     return first
 
 
-def _slide_m(workspace: Workspace, trace: np.ndarray | None, asked_px, used_px) -> float:
-    """How far along the trace (m, toward its end) a hold was moved from where it was asked: the record shows the arms' room decided it."""
-    if trace is None:
-        return 0.0
-    arc = [project_onto_trace(trace, np.asarray(xy, dtype=float).reshape(-1))[1] for xy in (asked_px, used_px)]
-    return float((arc[1] - arc[0]) / workspace.px_per_m)
-
-
 def _along_trace(workspace: Workspace, trace: np.ndarray | None, xy_px, max_slide_m: float):
-    """`xy_px`, then trace points ever farther along the trace either way, up to `max_slide_m` of arc (none without a trace)."""
+    """(slide, point): `xy_px` (slide 0), then trace points ever farther along the trace either way, up to
+    `max_slide_m` of arc (none without a trace); the slide is in px of arc, negative toward the trace's start."""
     xy = np.asarray(xy_px, dtype=float).reshape(-1)
-    yield xy
+    yield 0.0, xy
     if trace is None:
         return
     arc = arc_lengths_px(trace)
     start = project_onto_trace(trace, xy)[1]
     for shift in np.arange(SLIDE_STEP_PX, max_slide_m * workspace.px_per_m + 1e-9, SLIDE_STEP_PX):
-        for at in (start + shift, start - shift):
-            if 0.0 <= at <= arc[-1]:
-                yield point_at_arc(trace, arc, at)
+        for slide in (shift, -shift):
+            if 0.0 <= start + slide <= arc[-1]:
+                yield float(slide), point_at_arc(trace, arc, start + slide)
 
 
 def _grasp(
@@ -452,7 +445,7 @@ def _grasp_along_trace(
     first = _grasp(observation, workspace, xy, trace, mode)
     if not (isinstance(first, PlanFailure) and first.reason == "no_clearance"):
         return first if isinstance(first, PlanFailure) else (first, xy)
-    for candidate in islice(_along_trace(workspace, trace, xy, MAX_GRASP_SLIDE_M), 1, None):
+    for _, candidate in islice(_along_trace(workspace, trace, xy, MAX_GRASP_SLIDE_M), 1, None):
         if workspace.in_image(candidate)[0]:
             pose = _grasp(observation, workspace, candidate, trace, mode)
             if isinstance(pose, GraspPose):
