@@ -32,7 +32,13 @@ RETRACE_RADIUS_PX = 6.0
 RETRACE_GAP_POINTS = 3  # the points just before the latest ones are not "earlier": they are the same stretch
 STEP_PX = 12.0  # the paper's step, ~12 px ahead (a session passes perception.step_px)
 MAX_STEPS = 500  # enough for the 3 m cable at 12 px per step (a session passes perception.max_steps)
-AHEAD_MIN_SCORE = 0.5  # mean cable score along the best ray ahead below which the cable has ended
+AHEAD_MIN_SCORE = 0.5  # cable score below which a pixel straight ahead is past the cable's tip
+# Share of the best ray ahead that must lie on the cable mask, or the cable has ended. Counted on the
+# mask, not as the mean score: a braided or printed jacket's dark pitch holds its mean score near 0.5 of
+# its lit top, so traces stopped on it in mid-cable (on photo-style development scenes, seeds 100-129:
+# 16 of 101 learned traces stopped early, 5 with the mask; on the sim development scenes, seeds 500-503,
+# the 60 learned traces came out point for point the same).
+AHEAD_MIN_ON_CABLE = 0.5
 AHEAD_HALF_ANGLE_RAD = np.deg2rad(70.0)  # the fan of headings searched for cable ahead
 
 
@@ -69,7 +75,7 @@ def follow(
         end = stop_reason(trace[:count], score.shape, rules, endpoints, steps)
         if end is not None:
             break
-        ahead = count < 2 or cable_ahead(score, trace[count - 1], heading(trace[:count]), rules.step_px)
+        ahead = count < 2 or cable_ahead(cable.mask, trace[count - 1], heading(trace[:count]), rules.step_px)
         proposal = stepper.next_point(trace[:count]) if ahead else None
         if proposal is None or not sample(cable.mask, np.asarray(proposal, dtype=float)):
             tip = _tip(trace[:count], score, rules, proposal)
@@ -144,12 +150,12 @@ def distances_to_polyline(query: np.ndarray, polyline: np.ndarray) -> np.ndarray
     return np.linalg.norm(rel - t[..., None] * d, axis=-1).min(axis=1)
 
 
-def cable_ahead(score: np.ndarray, point: np.ndarray, heading_rad: float, step_px: float) -> bool:
+def cable_ahead(mask: np.ndarray, point: np.ndarray, heading_rad: float, step_px: float) -> bool:
     """Is there cable within one step ahead, inside a fan of headings (a bend counts, a gap does not)?"""
     angles = heading_rad + np.linspace(-AHEAD_HALF_ANGLE_RAD, AHEAD_HALF_ANGLE_RAD, 29)
     radii = np.linspace(0.3, 1.0, 6) * step_px
     xy = point + radii[None, :, None] * np.stack([np.cos(angles), np.sin(angles)], -1)[:, None, :]
-    return bool(sample(score, xy).mean(axis=1).max() >= AHEAD_MIN_SCORE)
+    return bool(sample(mask, xy).mean(axis=1).max() >= AHEAD_MIN_ON_CABLE)
 
 
 def extend_to_tip(score: np.ndarray, point: np.ndarray, heading_rad: float, max_px: float) -> np.ndarray:

@@ -113,6 +113,23 @@ def test_learned_tracer_keeps_to_the_cable_when_the_model_points_off_it():
     assert score_trace(result.points, line, tolerance_px=6.0).success
 
 
+def test_a_cable_running_into_dimmer_light_is_traced_to_its_end():
+    """Uneven light: right of x = 350 the cable gets 45 % of the light, still on the cable mask.
+
+    There its score is under half the brightest cable's; the cable-ahead check, counted as mean score,
+    stopped both tracers where the light fell (20 points of 39). It counts the share on the mask.
+    """
+    line = _wavy_line()
+    image = _render(line).astype(float)
+    table = np.median(image)
+    light = np.where(np.arange(SHAPE_HW[1]) < 350, 1.0, 0.45)[None, :]
+    dimmed = np.clip(table + (image - table) * light, 0, 255).astype(np.uint8)
+    for method, model in (("analytic", None), ("learned", GroundTruthHeatmap(line))):
+        result = trace(dimmed, line[0], method=method, model=model)
+        assert result.end is ENDPOINT, method
+        assert score_trace(result.points, line, tolerance_px=6.0).success, method
+
+
 def test_a_cable_leaving_the_image_stops_at_the_edge():
     line = _wavy_line(x_end=720.0)
     for method, model in (("analytic", None), ("learned", GroundTruthHeatmap(line))):
