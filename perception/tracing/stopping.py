@@ -36,7 +36,7 @@ AHEAD_MIN_SCORE = 0.5  # cable score below which a pixel straight ahead is past 
 # Share of the best ray ahead that must lie on the cable mask, or the cable has ended. Counted on the
 # mask, not as the mean score: a braided or printed jacket's dark pitch holds its mean score near 0.5 of
 # its lit top, so traces stopped on it in mid-cable (on photo-style development scenes, seeds 100-129:
-# 16 of 101 learned traces stopped early, 5 with the mask; on the sim development scenes, seeds 500-503,
+# 21 of 101 learned traces stopped early, 6 with the mask; on the sim development scenes, seeds 500-503,
 # the 60 learned traces came out point for point the same).
 AHEAD_MIN_ON_CABLE = 0.5
 AHEAD_HALF_ANGLE_RAD = np.deg2rad(70.0)  # the fan of headings searched for cable ahead
