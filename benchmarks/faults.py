@@ -280,4 +280,7 @@ def report(episodes: list[FaultEpisode], tiers: list[str], max_minutes: float, h
 
 
 if __name__ == "__main__":
+    from config.numerics import hold_numpy_to_avx2
+
+    hold_numpy_to_avx2()
     main()

@@ -452,4 +452,7 @@ def render(episodes: list[Episode], endpoint_rows: list, rejected: int, args) ->
 
 
 if __name__ == "__main__":
+    from config.numerics import hold_numpy_to_avx2
+
+    hold_numpy_to_avx2()
     main()

@@ -206,4 +206,7 @@ def main() -> None:
 
 
 if __name__ == "__main__":
+    from config.numerics import hold_numpy_to_avx2
+
+    hold_numpy_to_avx2()
     main()

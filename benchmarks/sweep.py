@@ -15,6 +15,8 @@ from pathlib import Path
 
 from tqdm import tqdm
 
+from config.numerics import NUMPY_SWITCH
+
 ROOT = Path(__file__).resolve().parents[1]
 RETRIES = 1
 LOCAL_START_ATTEMPTS = 3
@@ -57,17 +59,28 @@ def run_sweep(
 
 def _start(ray, workers: int, address: str | None) -> None:
     if address:
-        ray.init(address=address, runtime_env={"working_dir": str(ROOT), "excludes": CLUSTER_EXCLUDES}, log_to_driver=False)
+        runtime_env = {"working_dir": str(ROOT), "excludes": CLUSTER_EXCLUDES, "env_vars": _numerics_env()}
+        ray.init(address=address, runtime_env=runtime_env, log_to_driver=False)
         return
     path = os.pathsep.join(p for p in (str(ROOT), os.environ.get("PYTHONPATH", "")) if p)
     for attempt in range(1, LOCAL_START_ATTEMPTS + 1):
         try:
-            ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False, runtime_env={"env_vars": {"PYTHONPATH": path}})
+            ray.init(
+                num_cpus=workers,
+                include_dashboard=False,
+                log_to_driver=False,
+                runtime_env={"env_vars": {"PYTHONPATH": path, **_numerics_env()}},
+            )
             return
         except Exception as error:  # Ray gives its raylet 30 s to come up, which a loaded machine can miss
             ray.shutdown()
             if attempt == LOCAL_START_ATTEMPTS:
                 raise RuntimeError(f"a local Ray did not start in {attempt} attempts (is the machine overloaded?): {error}") from error
+
+
+def _numerics_env() -> dict[str, str]:
+    """The driver's numpy kernel switch (config/numerics.py), for workers that do not inherit its environment."""
+    return {NUMPY_SWITCH: os.environ[NUMPY_SWITCH]} if NUMPY_SWITCH in os.environ else {}
 
 
 def _result(ray, ref) -> object:

@@ -398,4 +398,7 @@ def _write(name: str, text: str) -> None:
 
 
 if __name__ == "__main__":
+    from config.numerics import hold_numpy_to_avx2
+
+    hold_numpy_to_avx2()
     main()

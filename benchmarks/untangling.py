@@ -45,6 +45,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from benchmarks import presets, report  # noqa: E402
 from benchmarks.sweep import JobError, run_sweep  # noqa: E402
+from config.numerics import numpy_simd  # noqa: E402
 
 RESULTS = Path(__file__).resolve().parent / "results"
 SEED_SETS = Path(__file__).resolve().parent / "seed_sets.yaml"
@@ -185,7 +186,11 @@ def this_code(root: Path = RESULTS.parents[1]) -> str | None:
 
 
 def this_machine() -> str:
-    """The CPU's model name, which decides the physics' last digits."""
+    """The CPU's model name and numpy's vector kernels, which together decide a session's last digits (config/numerics.py)."""
+    return f"{_cpu_model()}, numpy {numpy_simd()}"
+
+
+def _cpu_model() -> str:
     cpuinfo = Path("/proc/cpuinfo")
     if cpuinfo.is_file():
         for line in cpuinfo.read_text().splitlines():
@@ -504,4 +509,7 @@ def _command(args: argparse.Namespace, systems: list[str], seeds: list[int]) -> 
 
 
 if __name__ == "__main__":
+    from config.numerics import hold_numpy_to_avx2
+
+    hold_numpy_to_avx2()
     main()
