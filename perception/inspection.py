@@ -31,6 +31,17 @@ from perception.tracing.stopping import AHEAD_MIN_SCORE, MAX_STEPS, STEP_PX, sam
 # from: the endpoint detector puts an end at the centre of the adapter's end cap, about half the
 # adapter's 3 cm (31 px at the default camera) from the adapter's middle, where its position is.
 ADAPTER_OWN_END_PX = 30.0
+# A cable ends in its adapter along the adapter's long axis; one that runs past it (beside it, or under
+# it) arrives across that axis. On development scenes (A1-A3 1100-1129), of the learned traces that
+# stopped at an adapter whose axis is trusted, those at their own arrived within 8 degrees of it (but
+# one, bent just before it, at 76), those at another cable's at 17-89 degrees (but two, at 2 and 10,
+# arriving along that adapter's own cable); a limit of 15 or of 20 degrees gave the same scenes. The axis is the long axis of the adapter's
+# thick core (mask pixels at least 0.75 of the thickest, within 22 px of its middle), trusted where
+# that core is at least 8x longer than wide in variance: two adapters lying together are not.
+ACROSS_AXIS_DEG = 20.0
+_AXIS_WINDOW_PX = 22.0
+_AXIS_CORE_SHARE = 0.75
+_AXIS_MIN_ELONGATION = 8.0
 # A cable that only crosses (or runs past) an adapter goes on beyond it: cable all along one ray
 # this far ahead of the adapter's middle, past its half length (15 px) and its end cap, within a
 # narrow fan of the trace's heading. At the adapter a cable ends in, the table lies there (another
@@ -292,7 +303,8 @@ def draw_inspection(image: np.ndarray, result: InspectionResult, adapters_px: Se
 
 def _inspect_one(image, start: np.ndarray, adapters: np.ndarray, method: str, rules: StopRules, model) -> InspectionResult:
     """Trace to the first adapter where the cable ends; one it runs past (across, or along it) is dropped and traced again."""
-    score = prepare(image).score
+    cable = prepare(image)
+    score = cable.score
     passed: list[int] = []
     steps, elapsed = 0, 0.0
     while True:
@@ -300,7 +312,9 @@ def _inspect_one(image, start: np.ndarray, adapters: np.ndarray, method: str, ru
         traced = trace(image, start, method=method, endpoints=adapters[kept], rules=rules, model=model)
         steps, elapsed = steps + traced.steps, elapsed + traced.elapsed_s
         adapter = _reached(traced, adapters, kept, rules.endpoint_radius_px)
-        if adapter is None or not _cable_goes_on(score, traced.points, adapters[adapter]):
+        if adapter is None or not (
+            _runs_across(cable.mask, traced.points, adapters[adapter]) or _cable_goes_on(score, traced.points, adapters[adapter])
+        ):
             break
         passed.append(adapter)
     ended_by = InspectionEnd.ADAPTER if adapter is not None else _FROM_TRACE_END.get(traced.end, InspectionEnd.LOST)
@@ -314,6 +328,37 @@ def _reached(traced, adapters: np.ndarray, kept: np.ndarray, radius_px: float) -
     distance = np.linalg.norm(adapters[kept] - traced.points[-1], axis=1)
     distance[np.linalg.norm(adapters[kept] - traced.points[0], axis=1) <= radius_px] = np.inf
     return int(kept[np.argmin(distance)]) if distance.min() <= radius_px else None
+
+
+def _runs_across(mask: np.ndarray, points: np.ndarray, adapter_px: np.ndarray) -> bool:
+    """The trace arrives across the adapter's long axis: its cable runs past the adapter, it does not end in it."""
+    axis = _adapter_axis(mask, adapter_px)
+    if axis is None or len(points) < 2:
+        return False
+    heading = points[-1] - points[max(0, len(points) - 1 - _HEADING_POINTS)]
+    cosine = abs(float(heading @ axis)) / max(float(np.linalg.norm(heading)), 1e-9)
+    return bool(np.degrees(np.arccos(min(1.0, cosine))) > ACROSS_AXIS_DEG)
+
+
+def _adapter_axis(mask: np.ndarray, middle_px: np.ndarray) -> np.ndarray | None:
+    """Unit vector along the adapter's long axis, from its thick core in the mask; None where the core is not elongated."""
+    height, width = mask.shape
+    x0, y0 = float(middle_px[0]), float(middle_px[1])
+    rows = slice(max(0, int(y0 - _AXIS_WINDOW_PX)), min(height, int(y0 + _AXIS_WINDOW_PX) + 1))
+    cols = slice(max(0, int(x0 - _AXIS_WINDOW_PX)), min(width, int(x0 + _AXIS_WINDOW_PX) + 1))
+    if rows.start >= rows.stop or cols.start >= cols.stop:
+        return None
+    window = np.pad(mask[rows, cols], 1).astype(np.uint8)  # table around it: a cable cut by its edge is not thick there
+    thickness = cv2.distanceTransform(window, cv2.DIST_L2, 5)[1:-1, 1:-1]
+    ys, xs = np.mgrid[rows, cols]
+    inside = (xs - x0) ** 2 + (ys - y0) ** 2 <= _AXIS_WINDOW_PX**2
+    if thickness[inside].max(initial=0.0) <= 0.0:
+        return None
+    core = inside & (thickness >= _AXIS_CORE_SHARE * thickness[inside].max())
+    if core.sum() < 5:
+        return None
+    spread, directions = np.linalg.eigh(np.cov(np.vstack([xs[core], ys[core]]).astype(float)))
+    return directions[:, 1] if spread[1] >= _AXIS_MIN_ELONGATION * max(spread[0], 1e-9) else None
 
 
 def _cable_goes_on(score: np.ndarray, points: np.ndarray, adapter_px: np.ndarray) -> bool:

@@ -71,6 +71,22 @@ def test_a_cable_that_runs_past_the_only_adapter_is_reported_as_ending_elsewhere
     assert result.passed_adapters == (0,)
 
 
+def _arc(centre, radius: float, from_deg: float, to_deg: float, count: int = 200) -> np.ndarray:
+    angle = np.radians(np.linspace(from_deg, to_deg, count))
+    return np.column_stack([centre[0] + radius * np.cos(angle), centre[1] + radius * np.sin(angle)])
+
+
+def test_a_cable_that_runs_past_an_adapter_beside_it_and_bends_away_is_traced_on_to_its_own():
+    """Cable 1 comes up against the side of cable 0's adapter and bends away past it: no straight ray beyond finds it."""
+    first, first_adapter = _with_adapter(_line((60, 150), (460, 150)), 0.004)
+    x = first_adapter[0] + 3.5 * RADIUS_PX  # touching the adapter's side (2.5 radii) with its own (1 radius)
+    path = np.vstack([_line((x, 440), (x, 150)), _arc((x + 40, 150), 40, 180, 270)[1:], _line((x + 40, 110), (630, 110))[1:]])
+    second, second_adapter = _with_adapter(path, 0.012)
+    adapters = np.array([first_adapter, second_adapter])
+    (result,) = inspect_cables(_render([first, second]), [second.points_px[0]], adapters, method="analytic")
+    assert (result.adapter_index, result.ended_by, result.passed_adapters) == (1, InspectionEnd.ADAPTER, (0,))
+
+
 def test_a_cable_leaving_the_view_is_reported_as_such_not_matched_to_an_adapter():
     plugged, adapter = _with_adapter(_line((60, 300), (400, 300)), 0.004)
     leaving = CableDrawing(_line((100, 100), (700, 100)), np.full(300, 0.004), RADIUS_PX)
