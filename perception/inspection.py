@@ -31,13 +31,13 @@ from perception.tracing.stopping import AHEAD_MIN_SCORE, MAX_STEPS, STEP_PX, sam
 # from: the endpoint detector puts an end at the centre of the adapter's end cap, about half the
 # adapter's 3 cm (31 px at the default camera) from the adapter's middle, where its position is.
 ADAPTER_OWN_END_PX = 30.0
-# A cable ends in its adapter along the adapter's long axis; one that runs past it (beside it, or under
-# it) arrives across that axis. On development scenes (A1-A3 1100-1129), of the learned traces that
-# stopped at an adapter whose axis is trusted, those at their own arrived within 8 degrees of it (but
-# one, bent just before it, at 76), those at another cable's at 17-89 degrees (but two, at 2 and 10,
-# arriving along that adapter's own cable); a limit of 15 or of 20 degrees gave the same scenes. The axis is the long axis of the adapter's
-# thick core (mask pixels at least 0.75 of the thickest, within 22 px of its middle), trusted where
-# that core is at least 8x longer than wide in variance: two adapters lying together are not.
+# A cable ends in its adapter along the adapter's long axis; one that runs past it (beside it, or under it)
+# arrives across that axis. On development scenes (A1-A3 1100-1129), of the learned traces that stopped at an
+# adapter whose axis is trusted, those at their own arrived within 8 degrees of it (but one, bent just before
+# it, at 76), those at another cable's at 17-89 degrees (but two, at 2 and 10, arriving along that adapter's
+# own cable); a limit of 15 or of 20 degrees gave the same scenes. The axis is the long axis of the adapter's
+# thick core (mask pixels at least 0.75 of the thickest, within 22 px of its middle), trusted where that core
+# is at least 8x longer than wide in variance: two adapters lying together are not.
 ACROSS_AXIS_DEG = 20.0
 _AXIS_WINDOW_PX = 22.0
 _AXIS_CORE_SHARE = 0.75
@@ -330,12 +330,17 @@ def _reached(traced, adapters: np.ndarray, kept: np.ndarray, radius_px: float) -
     return int(kept[np.argmin(distance)]) if distance.min() <= radius_px else None
 
 
+def _arrival(points: np.ndarray) -> np.ndarray:
+    """The trace's last few steps as one vector: the direction it arrives in, steadier than its last step."""
+    return points[-1] - points[max(0, len(points) - 1 - _HEADING_POINTS)]
+
+
 def _runs_across(mask: np.ndarray, points: np.ndarray, adapter_px: np.ndarray) -> bool:
     """The trace arrives across the adapter's long axis: its cable runs past the adapter, it does not end in it."""
     axis = _adapter_axis(mask, adapter_px)
     if axis is None or len(points) < 2:
         return False
-    heading = points[-1] - points[max(0, len(points) - 1 - _HEADING_POINTS)]
+    heading = _arrival(points)
     cosine = abs(float(heading @ axis)) / max(float(np.linalg.norm(heading)), 1e-9)
     return bool(np.degrees(np.arccos(min(1.0, cosine))) > ACROSS_AXIS_DEG)
 
@@ -352,9 +357,10 @@ def _adapter_axis(mask: np.ndarray, middle_px: np.ndarray) -> np.ndarray | None:
     thickness = cv2.distanceTransform(window, cv2.DIST_L2, 5)[1:-1, 1:-1]
     ys, xs = np.mgrid[rows, cols]
     inside = (xs - x0) ** 2 + (ys - y0) ** 2 <= _AXIS_WINDOW_PX**2
-    if thickness[inside].max(initial=0.0) <= 0.0:
+    thickest = thickness[inside].max(initial=0.0)
+    if thickest <= 0.0:
         return None
-    core = inside & (thickness >= _AXIS_CORE_SHARE * thickness[inside].max())
+    core = inside & (thickness >= _AXIS_CORE_SHARE * thickest)
     if core.sum() < 5:
         return None
     spread, directions = np.linalg.eigh(np.cov(np.vstack([xs[core], ys[core]]).astype(float)))
@@ -365,8 +371,7 @@ def _cable_goes_on(score: np.ndarray, points: np.ndarray, adapter_px: np.ndarray
     """Cable lies straight ahead beyond the adapter's far side: the trace crosses or passes it, it does not end there."""
     if len(points) < 2:
         return False
-    back = points[max(0, len(points) - 1 - _HEADING_POINTS)]
-    heading = float(np.arctan2(*(points[-1] - back)[::-1]))
+    heading = float(np.arctan2(*_arrival(points)[::-1]))
     angles = heading + np.deg2rad(_BEYOND_HALF_ANGLE_DEG) * np.linspace(-1.0, 1.0, 5)
     along = np.linspace(*_BEYOND_PX, 9)
     xy = adapter_px + along[None, :, None] * np.stack([np.cos(angles), np.sin(angles)], -1)[:, None, :]
