@@ -110,11 +110,14 @@ class CablePerception:
             method=method,
             step_px=perception.step_px,
             max_steps=perception.max_steps,
+            cable_length_px=self.longest_cable_px,
         )
 
-    def trace_back(self, observation: Observation, ends_xy, adapters_xy, adapter_indices, starts_xy):
-        """Each adapter of `adapter_indices` traced back along its cable by the session's tracer (`perception.inspection.trace_back`)."""
+    def trace_back(self, observation: Observation, ends_xy, adapters_xy, adapter_indices, starts_xy, *, other_tracer: bool = False):
+        """Each adapter of `adapter_indices` traced back along its cable (`perception.inspection.trace_back`), by the
+        session's tracer or (`other_tracer`) the other one."""
         from perception.inspection import trace_back
+        from perception.tracing import other_method
 
         perception = self.config.perception
         return trace_back(
@@ -123,7 +126,7 @@ class CablePerception:
             list(adapters_xy),
             list(adapter_indices),
             list(starts_xy),
-            method=perception.tracer,
+            method=other_method(perception.tracer) if other_tracer else perception.tracer,
             step_px=perception.step_px,
             max_steps=perception.max_steps,
             cable_length_px=self.longest_cable_px,

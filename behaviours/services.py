@@ -54,9 +54,12 @@ class PerceptionService(Protocol):
         """A `perception.inspection.InspectionResult` per start of `starts_xy`, traced by the session's tracer or, with
         `other_tracer`, by the other one (a second opinion)."""
 
-    def trace_back(self, observation: Observation, ends_xy, adapters_xy, adapter_indices, starts_xy) -> Sequence[Any]:
-        """A `perception.inspection.BackTrace` per adapter of `adapter_indices` with an end among `ends_xy` at it: its cable
-        traced back from there, stopping at the `starts_xy` already traced or where the cable ends."""
+    def trace_back(
+        self, observation: Observation, ends_xy, adapters_xy, adapter_indices, starts_xy, *, other_tracer: bool = False
+    ) -> Sequence[Any]:
+        """A `perception.inspection.BackTrace` per adapter of `adapter_indices` with an end among `ends_xy` at it (or a tip
+        the mask shows): its cable traced back from there, stopping at the `starts_xy` already traced or where the cable
+        ends; by the session's tracer or, with `other_tracer`, by the other one."""
 
 
 class ManipulationService(Protocol):

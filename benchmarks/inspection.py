@@ -9,8 +9,8 @@ a scene succeeds when every cable reaches its own adapter. The same image is ins
 way the `inspect` tree does it (free ends as the endpoint detector finds them; with an adapter left
 unreached, the ends against other strands too, keeping a trace that reaches an adapter nothing
 reached; then the disputed traces again with the other tracer; then each adapter still not reached
-once traced back, keeping what both ways agree on) and judged by the tree's rule, to
-count how often the tree would end a session with success, and how often wrongly.
+once traced back, keeping what both ways agree on, by the same tracer and then by the other) and judged
+by the tree's rule, to count how often the tree would end a session with success, and how often wrongly.
 Each scene is appended to a JSONL file as it finishes, so a rerun skips the scenes done;
 benchmarks/results/inspection.md is written from that file.
 """
@@ -67,28 +67,35 @@ PAPER_ANALYTIC = {"A1": "3/30", "A2": "2/30", "A3": "1/30"}
 def inspect_scene(cases: list[Case], method: str) -> dict:
     """One scene by one tracer: each cable from its true free end, then the tree's way from detected ends."""
     image, adapters = cases[0].image, cases[0].endpoints  # adapters in cable order: cable k's is adapter k
+    length_px = cases[0].longest_cable_px
+
+    def inspect(starts, by: str = method):
+        return inspect_cables(image, starts, adapters, method=by, cable_length_px=length_px)
+
     started = time.perf_counter()
-    results = inspect_cables(image, [c.start_xy for c in cases], adapters, method=method)
+    results = inspect([c.start_xy for c in cases])
     cables = [_cable_row(case, result) for case, result in zip(cases, results)]
     ends = [e.xy for e in detect_endpoints(image)]
-    detected = inspect_cables(image, free_ends(ends, adapters), adapters, method=method)
+    detected = inspect(free_ends(ends, adapters))
     from_free_ends = len(detected)
     if unreached_adapters(detected, len(adapters)):  # the tree's Every Adapter Reached?
         starts = starts_behind_touching_ends(detect_touching_ends(image), [r.start_px for r in detected])
-        detected += reaching_unreached(
-            detected, inspect_cables(image, free_ends(starts, adapters), adapters, method=method) if starts else ()
-        )
+        detected += reaching_unreached(detected, inspect(free_ends(starts, adapters)) if starts else ())
     retraced = disputed(detected)
     if retraced:  # the tree's Traces Agree?, else Retrace Disputed Cables With The Other Tracer
-        again = inspect_cables(image, [detected[k].start_px for k in retraced], adapters, method=other_method(method))
+        again = inspect([detected[k].start_px for k in retraced], other_method(method))
         detected = with_second_opinions(detected, retraced, again)
     before_back_traces = detected
-    missed = adapters_not_reached_once(detected, len(adapters))
-    if missed:  # the tree's Each Adapter Reached Once?, else Trace Back From Adapters Not Reached Once
+    traced_back = adapters_not_reached_once(detected, len(adapters))
+    # the tree's Each Adapter Reached Once?, else Trace Back From Adapters Not Reached Once; then the same by the other tracer
+    for back_method in (method, other_method(method)):
+        missed = adapters_not_reached_once(detected, len(adapters))
+        if not missed:
+            break
         starts = [r.start_px for r in detected]
-        backs = trace_back(image, ends, adapters, missed, starts, method=method, cable_length_px=cases[0].longest_cable_px)
+        backs = trace_back(image, ends, adapters, missed, starts, method=back_method, cable_length_px=length_px)
         new_ends = ends_not_traced(backs)
-        detected = agreeing_with_back_traces(detected, backs, inspect_cables(image, new_ends, adapters, method=method) if new_ends else ())
+        detected = agreeing_with_back_traces(detected, backs, inspect(new_ends) if new_ends else ())
     verdict = every_cable_at_an_adapter(detected, len(adapters))
     return {
         "tier": cases[0].tier,
@@ -99,7 +106,7 @@ def inspect_scene(cases: list[Case], method: str) -> dict:
         "detected_free_ends": from_free_ends,
         "from_touching_ends": len(detected) - from_free_ends,
         "second_opinions": len(retraced),
-        "back_traces": len(missed),
+        "back_traces": len(traced_back),
         "settled_both_ways": len(revised_indices(before_back_traces, detected)),
         "tree_success": verdict,
         "tree_correct": verdict and all(_cable_at(r.start_px, cases) == r.adapter_index for r in detected),

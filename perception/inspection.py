@@ -13,6 +13,7 @@ directions agree on is settled (`agreeing_with_back_traces`).
 
 from __future__ import annotations
 
+import dataclasses
 import enum
 from collections import Counter
 from collections.abc import Sequence
@@ -42,6 +43,16 @@ ACROSS_AXIS_DEG = 20.0
 _AXIS_WINDOW_PX = 22.0
 _AXIS_CORE_SHARE = 0.75
 _AXIS_MIN_ELONGATION = 8.0
+# An adapter whose own end the detector did not find (its cap lies against another strand) is traced back from
+# its tip: the side of its axis where the mask ends within 34 px of its middle, the other side running on past
+# 40 px (its cable). On development scenes (A1-A3 1150-1155) 9 of 54 adapters had no end detected at them; at
+# the other 45 the mask ended 26 px (up to 34 with cable near) from the middle on the detected end's side, and
+# ran on past 40 px on the other. The start lies 20 px from the middle, inside the cap, where the detector puts an
+# end (where the mask runs on into a strand touching the cap, nearer its end would be on that strand).
+_TIP_ALONG_PX = np.arange(16.0, 42.0, 2.0)
+_TIP_REACH_PX = 34.0
+_TIP_CABLE_PX = 40.0
+_TIP_START_PX = 20.0
 # A cable that only crosses (or runs past) an adapter goes on beyond it: cable all along one ray
 # this far ahead of the adapter's middle, past its half length (15 px) and its end cap, within a
 # narrow fan of the trace's heading. At the adapter a cable ends in, the table lies there (another
@@ -85,6 +96,7 @@ class InspectionEnd(enum.Enum):
     RETRACE = "retrace"  # the trace ran back along itself (a knot it could not follow)
     LOST = "lost"  # no cable ahead, away from every adapter: a free end, or the trace lost its cable
     STEP_LIMIT = "step_limit"  # the tracer's step budget ran out
+    OVER_LENGTH = "over_length"  # it came to an adapter longer than any cable: it left its own cable on the way
 
 
 _FROM_TRACE_END = {TraceEnd.EDGE: InspectionEnd.EDGE, TraceEnd.RETRACE: InspectionEnd.RETRACE, TraceEnd.FINISHED: InspectionEnd.STEP_LIMIT}
@@ -112,17 +124,23 @@ def inspect_cables(
     step_px: float = STEP_PX,
     max_steps: int = MAX_STEPS,
     model=None,
+    cable_length_px: float | None = None,
 ) -> tuple[InspectionResult, ...]:
     """Trace the cable at each start ((x, y) px near its free end) in a greyscale image to an adapter.
 
     `adapters_px` ((x, y) per adapter) end the traces; `method`, `step_px`, `max_steps` and `model`
-    are the tracer's (`perception.tracing.trace`).
+    are the tracer's (`perception.tracing.trace`). With `cable_length_px` (the longest cable the
+    workcell holds), a trace that comes to an adapter longer than that, beyond the tracer's own
+    length error, names none (OVER_LENGTH): it ran from its cable onto another on the way.
     """
     adapters = _points(adapters_px, "adapters_px")
     if len(adapters) == 0:
         raise ValueError("inspection needs the adapters' positions: adapters_px is empty")
+    if cable_length_px is not None and not cable_length_px > 0:
+        raise ValueError(f"cable_length_px must be positive or None, got {cable_length_px}")
     rules = StopRules(step_px=step_px, max_steps=max_steps)
-    return tuple(_inspect_one(image, start, adapters, method, rules, model) for start in _points(starts_px, "starts_px"))
+    results = (_inspect_one(image, start, adapters, method, rules, model) for start in _points(starts_px, "starts_px"))
+    return tuple(_no_longer_than(r, cable_length_px) for r in results)
 
 
 def trace_back(
@@ -157,12 +175,14 @@ def trace_back(
         raise ValueError(f"cable_length_px must be positive or None, got {cable_length_px}")
     adapters, ends, starts = _points(adapters_px, "adapters_px"), _points(ends_px, "ends_px"), _points(starts_px, "starts_px")
     rules = StopRules(step_px=step_px, max_steps=max_steps)
+    mask = prepare(image).mask
     traces = []
     for index in adapter_indices:
         own = _nearest(ends, adapters[index], ADAPTER_OWN_END_PX)
-        if own is None:
+        start = ends[own] if own is not None else _adapter_tip(mask, adapters[index])
+        if start is None:
             continue
-        traced = trace(image, ends[own], method=method, endpoints=starts, rules=rules, model=model)
+        traced = trace(image, start, method=method, endpoints=starts, rules=rules, model=model)
         points = traced.points if cable_length_px is None else _within_length(traced.points, starts, cable_length_px)
         last = points[-1]
         left = bool(np.linalg.norm(points - adapters[index], axis=1).max() > LEFT_ADAPTER_PX)
@@ -321,6 +341,15 @@ def _inspect_one(image, start: np.ndarray, adapters: np.ndarray, method: str, ru
     return InspectionResult((float(start[0]), float(start[1])), adapter, ended_by, traced.points, steps, elapsed, tuple(passed))
 
 
+def _no_longer_than(result: InspectionResult, cable_length_px: float | None) -> InspectionResult:
+    """The result, or OVER_LENGTH where it reached an adapter by a trace longer than any cable."""
+    if cable_length_px is None or result.adapter_index is None:
+        return result
+    if arc_length(result.trace_px)[-1] <= (1.0 + TRACED_LENGTH_ERROR) * cable_length_px:
+        return result
+    return dataclasses.replace(result, adapter_index=None, ended_by=InspectionEnd.OVER_LENGTH)
+
+
 def _reached(traced, adapters: np.ndarray, kept: np.ndarray, radius_px: float) -> int | None:
     """The adapter (of those `kept`, not the start's own) the trace stopped at, if it stopped at one."""
     if traced.end is not TraceEnd.ENDPOINT or len(kept) == 0:
@@ -365,6 +394,22 @@ def _adapter_axis(mask: np.ndarray, middle_px: np.ndarray) -> np.ndarray | None:
         return None
     spread, directions = np.linalg.eigh(np.cov(np.vstack([xs[core], ys[core]]).astype(float)))
     return directions[:, 1] if spread[1] >= _AXIS_MIN_ELONGATION * max(spread[0], 1e-9) else None
+
+
+def _adapter_tip(mask: np.ndarray, middle_px: np.ndarray) -> np.ndarray | None:
+    """The adapter's own end where the detector found none (it ran into another strand): the side of its long axis where
+    the mask ends, opposite the side its cable leaves by. None where the axis or the side cannot be told."""
+    axis = _adapter_axis(mask, middle_px)
+    if axis is None:
+        return None
+    reach = []
+    for side in (axis, -axis):
+        off = np.flatnonzero(sample(mask, middle_px + _TIP_ALONG_PX[:, None] * side) == 0)
+        reach.append(_TIP_ALONG_PX[off[0]] if len(off) else np.inf)
+    tip = int(np.argmin(reach))
+    if not (reach[tip] <= _TIP_REACH_PX and reach[1 - tip] >= _TIP_CABLE_PX):
+        return None
+    return middle_px + _TIP_START_PX * (axis if tip == 0 else -axis)
 
 
 def _cable_goes_on(score: np.ndarray, points: np.ndarray, adapter_px: np.ndarray) -> bool:

@@ -190,7 +190,7 @@ OUR_NODES: dict[str, NodeType] = {
     "InspectEndsAgainstStrands": NodeType(InspectEndsAgainstStrands, "Action"),
     "TracesAgree": NodeType(TracesAgree, "Condition"),
     "RetraceDisputed": NodeType(RetraceDisputed, "Action"),
-    "TraceBack": NodeType(TraceBack, "Action"),
+    "TraceBack": NodeType(TraceBack, "Action", {"other_tracer": FLAG}),
     "ReportInspection": NodeType(ReportInspection, "Action"),
     "EveryTraceAtAnAdapter": NodeType(EveryTraceAtAnAdapter, "Condition"),
     "EachAdapterReachedOnce": NodeType(EachAdapterReachedOnce, "Condition"),

@@ -4,6 +4,8 @@
       -> Every Adapter Traced To: Every Adapter Reached?, else Inspect Ends Against Strands
       -> Traces Agree: Traces Agree?, else Retrace Disputed Cables With The Other Tracer
       -> Every Adapter Reached Once: Each Adapter Reached Once?, else Trace Back From Adapters Not Reached Once
+      -> Every Adapter Reached Once After Back Traces: Each Adapter Reached Once?, else Trace Back With The
+         Other Tracer
       -> Report Inspection
       -> Inspection Verdict: Every Trace At An Adapter? and Each Adapter Reached Once?, else the
          session fails naming the cables that ended elsewhere and the adapters not reached once.
@@ -16,7 +18,9 @@ with another, is traced once more by the other tracer (the learned and the analy
 in different places). An adapter still not reached exactly once has its cable traced back from the
 adapter's own end; where that back trace comes to a disputed start, or to an end no trace started
 from whose forward trace reaches the same adapter, both ways agree and the cable is settled (such an
-end may lie beside an adapter: the detector took it for the adapter's own). What then still ends
+end may lie beside an adapter: the detector took it for the adapter's own). An adapter still not
+reached once after that is traced back once more by the other tracer, on the same rule of agreement.
+What then still ends
 elsewhere is reported by where it ended, never matched to an adapter, and two traces still at one
 adapter mean one of them is wrong, so neither passes as success.
 """
@@ -107,6 +111,14 @@ def create_inspect_tree(config: AppConfig) -> py_trees.behaviour.Behaviour:
                 "Every Adapter Reached Once",
                 memory=True,
                 children=[EachAdapterReachedOnce("Each Adapter Reached Once?"), TraceBack("Trace Back From Adapters Not Reached Once")],
+            ),
+            Selector(
+                "Every Adapter Reached Once After Back Traces",
+                memory=True,
+                children=[
+                    EachAdapterReachedOnce("Each Adapter Reached Once?"),
+                    TraceBack("Trace Back With The Other Tracer", other_tracer=True),
+                ],
             ),
             ReportInspection("Report Inspection"),
             verdict,
@@ -260,16 +272,22 @@ class TraceBack(InspectionRevision):
     wrong strand, or the cable's free end was never found, it often gets there; one longer than the
     workcell's longest cable ran past an end lying on another strand, and is cut there. Only agreement
     counts (`perception.inspection.agreeing_with_back_traces`): a back trace to a disputed start, or
-    to a new end whose forward trace reaches the same adapter.
+    to a new end whose forward trace (by the session's tracer) reaches the same adapter. With
+    `other_tracer`, the back traces are the other tracer's: where the first went wrong, it may not.
     """
+
+    def __init__(self, name: str, other_tracer: bool = False):
+        super().__init__(name)
+        self.other_tracer = other_tracer
 
     def work(self, inputs, cancel: threading.Event):
         observation, ends, adapters, results = inputs
         missed = adapters_not_reached_once(results, len(adapters))
+        starts = [r.start_px for r in results]
         backs = timed_compute(
             self.services,
             "estimate",
-            lambda: tuple(self.services.perception.trace_back(observation, ends, adapters, missed, [r.start_px for r in results])),
+            lambda: tuple(self.services.perception.trace_back(observation, ends, adapters, missed, starts, other_tracer=self.other_tracer)),
             trace_steps=lambda traced: sum(b.steps for b in traced),
         )
         new_ends = ends_not_traced(backs)

@@ -125,8 +125,8 @@ class ScriptedPerception:
 
     back_traces: list = field(default_factory=list)  # what each trace_back() returns: BackTraces; none: no adapter has an end
 
-    def trace_back(self, observation, ends_xy, adapters_xy, adapter_indices, starts_xy):
-        self.inspected.append((list(adapter_indices), list(starts_xy), "back"))
+    def trace_back(self, observation, ends_xy, adapters_xy, adapter_indices, starts_xy, *, other_tracer=False):
+        self.inspected.append((list(adapter_indices), list(starts_xy), "back by the other tracer" if other_tracer else "back"))
         return self.back_traces.pop(0) if self.back_traces else ()
 
 

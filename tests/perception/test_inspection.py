@@ -71,6 +71,18 @@ def test_a_cable_that_runs_past_the_only_adapter_is_reported_as_ending_elsewhere
     assert result.passed_adapters == (0,)
 
 
+def test_a_trace_to_an_adapter_longer_than_any_cable_names_no_adapter(crossing_an_adapter):
+    """Cable 0 is about 500 px long: in a workcell whose longest cable is 400 px, a trace that long left its cable."""
+    image, adapters, starts = crossing_an_adapter
+    (within,) = inspect_cables(image, [starts[0]], adapters, cable_length_px=500.0)
+    (over,) = inspect_cables(image, [starts[0]], adapters, cable_length_px=400.0)
+    assert (within.adapter_index, within.ended_by) == (0, InspectionEnd.ADAPTER)
+    assert (over.adapter_index, over.ended_by) == (None, InspectionEnd.OVER_LENGTH)
+    assert np.array_equal(over.trace_px, within.trace_px)  # the trace is kept, for its picture
+    with pytest.raises(ValueError, match="cable_length_px"):
+        inspect_cables(image, [starts[0]], adapters, cable_length_px=0.0)
+
+
 def _arc(centre, radius: float, from_deg: float, to_deg: float, count: int = 200) -> np.ndarray:
     angle = np.radians(np.linspace(from_deg, to_deg, count))
     return np.column_stack([centre[0] + radius * np.cos(angle), centre[1] + radius * np.sin(angle)])
@@ -187,9 +199,23 @@ def test_a_back_trace_that_came_back_to_its_adapter_offers_both_of_its_ends_and_
     assert ends_not_traced([never_left]) == ()
 
 
-def test_an_adapter_without_a_detected_end_at_it_is_not_traced_back(crossing_an_adapter):
+def test_an_adapter_whose_cap_lies_against_another_strand_is_traced_back_from_its_tip():
+    """Cable 0's adapter ends against cable 1, so the detector finds no end there; its tip is found from the mask."""
+    first, first_adapter = _with_adapter(_line((60, 150), (400, 150)), 0.004)
+    second, second_adapter = _with_adapter(_line((414, 440), (414, 40)), 0.012)
+    image, adapters = _render([first, second]), np.array([first_adapter, second_adapter])
+    ends = [e.xy for e in detect_endpoints(image)]
+    assert min(np.linalg.norm(np.subtract(e, first_adapter)) for e in ends) > 30  # no end at adapter 0
+    (back,) = trace_back(image, ends, adapters, [0], [second.points_px[0]])
+    assert (back.adapter_index, back.start_index, back.never_left_adapter) == (0, None, False)
+    (end,) = ends_not_traced([back])
+    assert np.linalg.norm(np.subtract(end, first.points_px[0])) < 15
+
+
+def test_an_adapter_without_a_detected_end_or_a_tip_to_start_from_is_not_traced_back(crossing_an_adapter):
     image, adapters, starts = crossing_an_adapter
-    assert trace_back(image, [starts[0]], adapters, [0, 1], starts) == ()
+    nowhere = np.array([[300.0, 400.0]])  # an adapter position with no adapter drawn: no axis, no tip
+    assert trace_back(image, [starts[0]], nowhere, [0], starts) == ()
 
 
 def test_a_back_trace_that_runs_past_its_cables_end_onto_another_strand_is_cut_at_the_cables_length():

@@ -19,6 +19,10 @@
         <EachAdapterReachedOnce name="Each Adapter Reached Once?"/>
         <TraceBack name="Trace Back From Adapters Not Reached Once"/>
       </Fallback>
+      <Fallback name="Every Adapter Reached Once After Back Traces">
+        <EachAdapterReachedOnce name="Each Adapter Reached Once?"/>
+        <TraceBack name="Trace Back With The Other Tracer" other_tracer="true"/>
+      </Fallback>
       <ReportInspection name="Report Inspection"/>
       <Fallback name="Inspection Verdict">
         <Sequence name="Every Cable At An Adapter">
@@ -91,7 +95,9 @@
     <Action ID="InspectEndsAgainstStrands" />
     <Condition ID="TracesAgree" />
     <Action ID="RetraceDisputed" />
-    <Action ID="TraceBack" />
+    <Action ID="TraceBack">
+      <input_port name="other_tracer" type="bool" />
+    </Action>
     <Action ID="ReportInspection" />
     <Condition ID="EveryTraceAtAnAdapter" />
     <Condition ID="EachAdapterReachedOnce" />

@@ -120,7 +120,9 @@
     <Action ID="InspectEndsAgainstStrands" />
     <Condition ID="TracesAgree" />
     <Action ID="RetraceDisputed" />
-    <Action ID="TraceBack" />
+    <Action ID="TraceBack">
+      <input_port name="other_tracer" type="bool" />
+    </Action>
     <Action ID="ReportInspection" />
     <Condition ID="EveryTraceAtAnAdapter" />
     <Condition ID="EachAdapterReachedOnce" />
