@@ -9,7 +9,7 @@ a scene succeeds when every cable reaches its own adapter. The same image is ins
 way the `inspect` tree does it (free ends as the endpoint detector finds them; with an adapter left
 unreached, the ends against other strands too, keeping a trace that reaches an adapter nothing
 reached; then the disputed traces again with the other tracer; then each adapter still not reached
-once traced back, keeping what both ways agree on, by the same tracer and then by the other) and judged
+once traced back, keeping what both ways agree on, by the same tracer and then both ways by the other) and judged
 by the tree's rule, to count how often the tree would end a session with success, and how often wrongly.
 Each scene is appended to a JSONL file as it finishes, so a rerun skips the scenes done;
 benchmarks/results/inspection.md is written from that file.
@@ -87,7 +87,7 @@ def inspect_scene(cases: list[Case], method: str) -> dict:
         detected = with_second_opinions(detected, retraced, again)
     before_back_traces = detected
     traced_back = adapters_not_reached_once(detected, len(adapters))
-    # the tree's Each Adapter Reached Once?, else Trace Back From Adapters Not Reached Once; then the same by the other tracer
+    # the tree's Each Adapter Reached Once?, else Trace Back From Adapters Not Reached Once; then both ways by the other tracer
     for back_method in (method, other_method(method)):
         missed = adapters_not_reached_once(detected, len(adapters))
         if not missed:
@@ -95,7 +95,7 @@ def inspect_scene(cases: list[Case], method: str) -> dict:
         starts = [r.start_px for r in detected]
         backs = trace_back(image, ends, adapters, missed, starts, method=back_method, cable_length_px=length_px)
         new_ends = ends_not_traced(backs)
-        detected = agreeing_with_back_traces(detected, backs, inspect(new_ends) if new_ends else ())
+        detected = agreeing_with_back_traces(detected, backs, inspect(new_ends, back_method) if new_ends else ())
     verdict = every_cable_at_an_adapter(detected, len(adapters))
     return {
         "tier": cases[0].tier,

@@ -19,8 +19,8 @@ in different places). An adapter still not reached exactly once has its cable tr
 adapter's own end; where that back trace comes to a disputed start, or to an end no trace started
 from whose forward trace reaches the same adapter, both ways agree and the cable is settled (such an
 end may lie beside an adapter: the detector took it for the adapter's own). An adapter still not
-reached once after that is traced back once more by the other tracer, on the same rule of agreement.
-What then still ends
+reached once after that is settled once more by the other tracer alone, both ways, on the same rule of
+agreement. What then still ends
 elsewhere is reported by where it ended, never matched to an adapter, and two traces still at one
 adapter mean one of them is wrong, so neither passes as success.
 """
@@ -272,8 +272,8 @@ class TraceBack(InspectionRevision):
     wrong strand, or the cable's free end was never found, it often gets there; one longer than the
     workcell's longest cable ran past an end lying on another strand, and is cut there. Only agreement
     counts (`perception.inspection.agreeing_with_back_traces`): a back trace to a disputed start, or
-    to a new end whose forward trace (by the session's tracer) reaches the same adapter. With
-    `other_tracer`, the back traces are the other tracer's: where the first went wrong, it may not.
+    to a new end whose forward trace reaches the same adapter. With `other_tracer`, both ways are the
+    other tracer's: where the session's tracer went wrong, it may not.
     """
 
     def __init__(self, name: str, other_tracer: bool = False):
@@ -291,7 +291,7 @@ class TraceBack(InspectionRevision):
             trace_steps=lambda traced: sum(b.steps for b in traced),
         )
         new_ends = ends_not_traced(backs)
-        forwards = inspect_charged(self.services, observation, new_ends, adapters)
+        forwards = inspect_charged(self.services, observation, new_ends, adapters, other_tracer=self.other_tracer)
         revised = agreeing_with_back_traces(results, backs, forwards)
         changed = revised_indices(results, revised)
         return revised, backs, changed, {k: draw_inspection(observation.image, revised[k], adapters) for k in changed}

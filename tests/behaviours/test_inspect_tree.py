@@ -190,21 +190,19 @@ def test_back_traces_that_do_not_agree_with_a_forward_trace_settle_nothing(make_
     assert "adapter 1 reached by 0 traces" in board.get(keys.FAILURE).message
 
 
-def test_an_adapter_the_first_back_trace_leaves_unsettled_is_traced_back_by_the_other_tracer(make_services):
+def test_an_adapter_the_first_back_trace_leaves_unsettled_is_settled_both_ways_by_the_other_tracer(make_services):
     free = ENDS[:2] + ENDS[3:]
     first = (result(ENDS[0], 2), result(ENDS[1], 0))
     lost_way, other_way = (back(1, (300.0, 300.0)),), (back(1, ENDS[2]),)  # the session's tracer strays; the other comes to the end
     perception = ScriptedPerception(
         endpoints=[free],
         adapter_positions=ADAPTERS,
-        inspections=[first, (result((300.0, 300.0), 0),), (result(ENDS[2], 1),)],
+        inspections=[first, (result((300.0, 300.0), 0),)],
+        second_opinions=[(result(ENDS[2], 1),)],  # the other tracer's forward trace from the end its back trace found
         back_traces=[lost_way, other_way],
     )
     services = make_services(perception)
     status, board = run(services)
     assert status == Status.SUCCESS
-    assert [call[-1] for call in perception.inspected if call[-1] in ("back", "back by the other tracer")] == [
-        "back",
-        "back by the other tracer",
-    ]
+    assert perception.inspected[-2:] == [([1], [ENDS[0], ENDS[1]], "back by the other tracer"), ([ENDS[2]], ADAPTERS, "other tracer")]
     assert [r.adapter_index for r in board.get(INSPECTION)] == [2, 0, 1]
