@@ -164,7 +164,8 @@ def trace_back(
     takes a free end that lies close to an adapter for the adapter's own end. So a back trace that
     stopped at another adapter stopped at a free end lying there; one that came back to its own
     (`came_back`) began or ended at its cable's free end, lying beside the adapter. An adapter with
-    no end detected at it is not traced. A trace run the other way crosses the same crossings from
+    no end detected at it is traced from the tip its mask shows (`_adapter_tip`), or not at all where
+    the mask does not show one. A trace run the other way crosses the same crossings from
     the other side, so where a forward trace took a wrong strand the back trace often does not.
     With `cable_length_px` (the longest cable the workcell holds), a back trace longer than that is
     cut there: it ran past its cable's end, which lies on another strand with no gap to stop at, and
