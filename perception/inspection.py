@@ -136,8 +136,7 @@ def inspect_cables(
     adapters = _points(adapters_px, "adapters_px")
     if len(adapters) == 0:
         raise ValueError("inspection needs the adapters' positions: adapters_px is empty")
-    if cable_length_px is not None and not cable_length_px > 0:
-        raise ValueError(f"cable_length_px must be positive or None, got {cable_length_px}")
+    _check_cable_length(cable_length_px)
     rules = StopRules(step_px=step_px, max_steps=max_steps)
     results = (_inspect_one(image, start, adapters, method, rules, model) for start in _points(starts_px, "starts_px"))
     return tuple(_no_longer_than(r, cable_length_px) for r in results)
@@ -172,8 +171,7 @@ def trace_back(
     went on along that strand. One that came to a start is kept whole if it is longer only by the
     tracer's own length error (TRACED_LENGTH_ERROR).
     """
-    if cable_length_px is not None and not cable_length_px > 0:
-        raise ValueError(f"cable_length_px must be positive or None, got {cable_length_px}")
+    _check_cable_length(cable_length_px)
     adapters, ends, starts = _points(adapters_px, "adapters_px"), _points(ends_px, "ends_px"), _points(starts_px, "starts_px")
     rules = StopRules(step_px=step_px, max_steps=max_steps)
     mask = prepare(image).mask
@@ -439,6 +437,11 @@ def _new_ends(backs: Sequence[BackTrace]) -> list[tuple[BackTrace, tuple[float, 
     """(back trace, cable end) for each end a back trace to no traced start found: two if it came back to its adapter."""
     found = [b for b in backs if b.start_index is None and not b.never_left_adapter]
     return [(b, (float(b.trace_px[k][0]), float(b.trace_px[k][1]))) for b in found for k in ((-1, 0) if b.came_back else (-1,))]
+
+
+def _check_cable_length(cable_length_px: float | None) -> None:
+    if cable_length_px is not None and not cable_length_px > 0:
+        raise ValueError(f"cable_length_px must be positive or None, got {cable_length_px}")
 
 
 def _nearest(points: np.ndarray, xy, within_px: float) -> int | None:
