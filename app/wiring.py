@@ -303,10 +303,26 @@ class CableManipulation:
 
     def pick_and_place(self, observation: Observation, state, mapped, cancel: threading.Event):
         """The demonstrated arm carries the pick at the demonstrated height (the robot's lift height, for this move), under the held strand if there is one."""
+        return self._run(self._pick_and_place_plan(observation, state, mapped), cancel)
+
+    def hold_slide_m(self, observation: Observation, state, mapped) -> float | None:
+        """How far along the trace the plan of `mapped` moves its held strand for the arms' room; None where no plan is found."""
+        from manipulation import PlanFailure
+
+        plan = self._pick_and_place_plan(observation, state, mapped)
+        return None if isinstance(plan, PlanFailure) else plan.parameters["hold_slide_m"]
+
+    def carry_moved_aside(self, mapped, away_m: float):
+        """`mapped` with its place moved `away_m` square to the carry, away from the held strand."""
+        from manipulation.demonstration_mapping import carry_moved_aside
+
+        return carry_moved_aside(mapped, away_m * self.backend.workspace.px_per_m)
+
+    def _pick_and_place_plan(self, observation: Observation, state, mapped):
         from manipulation import plan_pick_and_place
 
         with self._planning():
-            plan = plan_pick_and_place(
+            return plan_pick_and_place(
                 observation,
                 self.backend.workspace,
                 pick_px=mapped.pick_px,
@@ -317,7 +333,6 @@ class CableManipulation:
                 hold_px=mapped.hold_px,
                 hold_lift_m=mapped.hold_lift_m,
             )
-        return self._run(plan, cancel)
 
     def _run(self, plan, cancel: threading.Event):
         from manipulation import PlanFailure, execute

@@ -104,6 +104,12 @@ class ManipulationService(Protocol):
     def pick_and_place(self, observation: Observation, state: Any, mapped: Any, cancel: threading.Event) -> ActionOutcome:
         """Pick at a `MappedAction`'s pick (along `state`'s trace), carry it at its lift height, put it down at its place."""
 
+    def hold_slide_m(self, observation: Observation, state: Any, mapped: Any) -> float | None:
+        """How far along `state`'s trace the plan of a `MappedAction` moves its held strand for the arms' room (None: no plan)."""
+
+    def carry_moved_aside(self, mapped: Any, away_m: float) -> Any:
+        """A `MappedAction` with its place moved `away_m` square to the carry, away from its held strand."""
+
 
 class SessionClock:
     """Session time as a robot would spend it: robot motion plus the time spent computing.

@@ -9,7 +9,7 @@ Crossing visits are given as positions along the trace (segment index + fraction
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -94,6 +94,29 @@ def map_action(trace_px, crossing_positions, action: DemonstrationAction, *, px_
         hold_px=None if hold is None else (float(hold[0]), float(hold[1])),
         hold_lift_m=None if action.hold is None else action.hold.lift_m,
     )
+
+
+def carry_moved_aside(mapped: MappedAction, away_px: float) -> MappedAction:
+    """`mapped` with its place moved `away_px` square to the carry's line, to the side away from the held strand.
+
+    The arms' room is the gap between the carried end and the held strand; moving the carry's
+    line off the strand widens it without moving where the strand is held.
+    """
+    if mapped.hold_px is None:
+        raise ValueError("only an action that holds a strand has a carry to move aside from it")
+    if not (np.isfinite(away_px) and away_px >= 0):
+        raise ValueError(f"away_px must be a finite distance >= 0, got {away_px!r}")
+    pick, place, hold = (
+        _pixel(xy, name) for xy, name in ((mapped.pick_px, "pick_px"), (mapped.place_px, "place_px"), (mapped.hold_px, "hold_px"))
+    )
+    carry = place - pick
+    if np.linalg.norm(carry) < 1e-9:
+        raise ValueError("the carry has no length, so no side to move it to")
+    square = np.array([-carry[1], carry[0]]) / np.linalg.norm(carry)
+    if square @ (hold - pick) >= 0:
+        square = -square
+    moved = place + away_px * square
+    return replace(mapped, place_px=(float(moved[0]), float(moved[1])))
 
 
 def _trace_position(trace: np.ndarray, visits_px: np.ndarray, arc_px: float, px_per_m: float) -> TracePosition:

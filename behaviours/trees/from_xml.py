@@ -84,6 +84,7 @@ from behaviours.trees.inspect import (
     TracesAgree,
 )
 from behaviours.trees.tie_knot import (
+    CarryAsideForTheHold,
     FindTargetCable,
     FindTargetCableFromEndAgainstStrand,
     MapAction,
@@ -206,6 +207,9 @@ OUR_NODES: dict[str, NodeType] = {
     "ShowsDemonstratedKnot": NodeType(ShowsDemonstratedKnot, "Condition"),
     "MapAction": NodeType(MapAction, "Action"),
     "PlaceWhereTheFirstTryAimed": NodeType(PlaceWhereTheFirstTryAimed, "Action"),
+    "CarryAsideForTheHold": NodeType(
+        CarryAsideForTheHold, "Action", {"hold_within_m": Attribute(float, minimum=0.0), "carry_aside_m": Attribute(float, minimum=0.0)}
+    ),
     "PickAndPlace": NodeType(PickAndPlace, "Action"),
 }
 

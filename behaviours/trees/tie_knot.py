@@ -9,7 +9,7 @@
         -> Take The Action Unless An Interrupted Try Finished It:
              (Robot Fault Interrupted This Action? -> Cable As Demonstrated After This Action?),
              else (Matches Demonstration Before Action? -> Map Action -> Place Where The First Try Aimed
-                   -> Pick And Place)
+                   -> Carry Aside To Hold Where Demonstrated -> Pick And Place)
     -> Look After The Last Action -> Matches Demonstration After The Last Action? -> Shows The Demonstrated Knot?
 
 The cable to tie is the one whose trace from a free end reaches an adapter (distractor cables lie
@@ -27,7 +27,9 @@ as the held strand is laid back) may come after the move has done its work: wher
 shows the crossings the demonstration had after the action, and not those it had before, the
 action counts as taken. Where it does not, the action is mapped again for the new trace, but its place
 stays where the first try aimed: the place is a displacement from the pick, so a move that had carried
-the pick partway would otherwise be carried that far again. The tree's shape does not
+the pick partway would otherwise be carried that far again. Where the arms' room would move a held
+strand more than 7 mm along the cable, the carry's line moves 2 cm aside instead, if the strand can
+then be held where the demonstration held it. The tree's shape does not
 depend on the demonstration (the file is a parameter of `Replay Each Demonstration Action`), so the
 tree ships as a file too (`xml/tie-knot.xml`); the file is read when the tree is built, so a bad one
 stops the session before any motion.
@@ -94,6 +96,7 @@ def create_tie_knot_tree(config: AppConfig) -> py_trees.behaviour.Behaviour:
                             MatchesDemonstration("Matches Demonstration Before Action?"),
                             MapAction("Map Action"),
                             PlaceWhereTheFirstTryAimed("Place Where The First Try Aimed"),
+                            CarryAsideForTheHold("Carry Aside To Hold Where Demonstrated", hold_within_m=0.007, carry_aside_m=0.02),
                             PickAndPlace("Pick And Place"),
                         ],
                     ),
@@ -405,6 +408,60 @@ class PlaceWhereTheFirstTryAimed(py_trees.behaviour.Behaviour):
         x, y = place
         self.feedback_message = f"a retry: place at ({x:.0f}, {y:.0f}), where the first try aimed, not the new mapping's"
         return Status.SUCCESS
+
+
+class CarryAsideForTheHold(JobBehaviour):
+    """Where the arms' room would move the held strand more than `hold_within_m` along the cable, the carry's line moves
+    `carry_aside_m` sideways off the strand instead, if that lets the strand be held within `hold_within_m` of the mapping.
+
+    The planner keeps the grippers 6 cm apart by sliding the held strand along the trace. On a small
+    loop that moves the hold toward the tail, and held there the loop comes up with the carried end
+    (docs/experiments/2026-12-24-overhand-small-loop.md). Moving the carry aside widens the gap while
+    the strand stays held where the demonstration held it.
+    """
+
+    reads = (keys.OBSERVATION, keys.STATE, MAPPED_ACTION)
+    writes = (MAPPED_ACTION,)
+    unexpected_error_kind = FailureKind.PLANNING
+
+    def __init__(self, name: str, hold_within_m: float, carry_aside_m: float):
+        super().__init__(name)
+        self.hold_within_m, self.carry_aside_m = hold_within_m, carry_aside_m
+
+    def inputs(self):
+        return self.blackboard.get(keys.OBSERVATION), self.blackboard.get(keys.STATE), self.blackboard.get(MAPPED_ACTION)
+
+    def work(self, inputs, cancel: threading.Event):
+        observation, state, mapped = inputs
+        if mapped.hold_px is None:
+            return mapped, None, "no held strand: the carry as mapped"
+        manipulation = self.services.manipulation
+        slide = manipulation.hold_slide_m(observation, state, mapped)
+        if slide is not None and abs(slide) <= self.hold_within_m:
+            return mapped, {"slide_as_mapped_m": slide}, f"the carry as mapped: {_hold_moved(slide)}"
+        aside = manipulation.carry_moved_aside(mapped, self.carry_aside_m)
+        aside_slide = manipulation.hold_slide_m(observation, state, aside)
+        slides = {"slide_as_mapped_m": slide, "slide_aside_m": aside_slide}
+        if aside_slide is not None and abs(aside_slide) <= self.hold_within_m:
+            aside_cm = 100 * self.carry_aside_m
+            return (
+                aside,
+                slides | {"moved_aside": True},
+                f"the carry {aside_cm:.0f} cm aside: {_hold_moved(aside_slide)} (as mapped, {_hold_moved(slide)})",
+            )
+        return mapped, slides | {"moved_aside": False}, f"the carry as mapped ({_hold_moved(slide)}); aside, {_hold_moved(aside_slide)}"
+
+    def finish(self, chosen) -> Status:
+        mapped, slides, message = chosen
+        self.blackboard.set(MAPPED_ACTION, mapped)
+        if slides is not None:
+            self.services.record.event("hold_room", behaviour=self.name, place_px=list(mapped.place_px), **slides)
+        self.feedback_message = message
+        return Status.SUCCESS
+
+
+def _hold_moved(slide_m: float | None) -> str:
+    return "no plan" if slide_m is None else f"the hold moved {1000 * abs(slide_m):.0f} mm"
 
 
 class PickAndPlace(ManipulationAction):

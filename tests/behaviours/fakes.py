@@ -141,6 +141,7 @@ class RecordingManipulation:
         self.aims = []  # where each perturb_near_trace() call was aimed
         self.mapped = []  # (demonstration action, replay_by) of each map_action() call
         self.placed = []  # the mapped action each pick_and_place() call ran
+        self.hold_slides = []  # what each hold_slide_m() call answers, in turn (0.0 once they run out: the hold as mapped)
 
     def _act(self, name, cancel):
         self.calls.append(name)
@@ -196,6 +197,14 @@ class RecordingManipulation:
     def pick_and_place(self, observation, state, mapped, cancel):
         self.placed.append(mapped)
         return self._act("pick_and_place", cancel)
+
+    def hold_slide_m(self, observation, state, mapped):
+        return self.hold_slides.pop(0) if self.hold_slides else 0.0
+
+    def carry_moved_aside(self, mapped, away_m):
+        from manipulation.demonstration_mapping import carry_moved_aside
+
+        return carry_moved_aside(mapped, away_m * 1000.0)  # 1 px a mm, as the fakes' scale
 
 
 class ScriptedManipulation(RecordingManipulation):

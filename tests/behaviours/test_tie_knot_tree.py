@@ -104,6 +104,40 @@ def test_an_action_that_holds_a_strand_passes_it_to_the_move_and_the_record(make
     assert [m["hold_px"] for m in mapped] == [None, None, [0.4, 1.0]]
 
 
+def held_last_action() -> Demonstration:
+    from manipulation.demonstration import HeldStrand
+
+    demo = demonstration()
+    held = dataclasses.replace(demo.actions[2], hold=HeldStrand(TracePosition(0.4, 2, 0.3), 0.09))
+    return dataclasses.replace(demo, actions=(*demo.actions[:2], held))
+
+
+@pytest.mark.parametrize(
+    "slides, moved",
+    [
+        ([0.004], False),  # the arms have room within 7 mm of the mapped hold: the carry as mapped
+        ([-0.009, 0.0], True),  # the hold would move 9 mm; with the carry aside it is held where mapped
+        ([0.009, 0.009], False),  # moving the carry aside would not keep the hold either
+        ([None, 0.002], True),  # no plan as mapped at all
+    ],
+)
+def test_a_hold_the_arms_room_would_move_far_moves_the_carry_aside_instead(make_services, tmp_path, slides, moved):
+    services = make_services(perception([0, 1, 2, 3]))
+    services.manipulation.hold_slides = list(slides)
+    status, _ = run(services, tmp_path, held_last_action())
+    assert status == Status.SUCCESS
+    pick, place, hold = (np.array(xy) for xy in (services.manipulation.placed[2].pick_px, (0.35, 1.3), (0.4, 1.0)))
+    placed = np.array(services.manipulation.placed[2].place_px)
+    if not moved:
+        assert np.allclose(placed, place)
+    else:  # 2 cm (20 px at the fakes' scale) square to the carry, on the side away from the held strand
+        shift = placed - place
+        assert np.isclose(np.linalg.norm(shift), 20.0) and np.isclose(shift @ (place - pick), 0.0)
+        assert shift @ (hold - pick) < 0
+    (room,) = [fields for kind, fields in services.record.events if kind == "hold_room"]
+    assert room.get("moved_aside", False) is moved and room["slide_as_mapped_m"] == slides[0]
+
+
 def test_the_target_is_traced_from_its_free_end_to_its_adapter_among_distractors(make_services, tmp_path):
     scripted = perception([0, 1, 2, 3])
     starts = []

@@ -276,3 +276,23 @@ def test_a_trace_that_cannot_hold_the_pick_is_refused():
         map_action(trace[:100], [], action, px_per_m=PX_PER_M, by="arc_length")
     with pytest.raises(ValueError, match="crossing positions must lie on the trace"):
         map_action(trace, [500.0], action, px_per_m=PX_PER_M, by="fraction")
+
+
+@pytest.mark.parametrize("hold_px", [(150.0, 130.0), (150.0, 70.0)])
+def test_a_carry_moved_aside_keeps_pick_and_hold_and_moves_its_place_square_to_it_away_from_the_held_strand(hold_px):
+    from manipulation.demonstration_mapping import MappedAction, carry_moved_aside
+
+    mapped = MappedAction((100.0, 100.0), (300.0, 100.0), 0.1, "left", 0.011, hold_px=hold_px, hold_lift_m=0.09)
+    aside = carry_moved_aside(mapped, 20.0)
+    assert (aside.pick_px, aside.hold_px, aside.hold_lift_m) == (mapped.pick_px, mapped.hold_px, mapped.hold_lift_m)
+    away = -np.sign(hold_px[1] - 100.0)
+    assert aside.place_px == pytest.approx((300.0, 100.0 + away * 20.0))
+
+
+def test_only_a_held_strands_carry_with_a_length_moves_aside():
+    from manipulation.demonstration_mapping import MappedAction, carry_moved_aside
+
+    with pytest.raises(ValueError, match="holds a strand"):
+        carry_moved_aside(MappedAction((0.0, 0.0), (10.0, 0.0), 0.1, "left", 0.011), 20.0)
+    with pytest.raises(ValueError, match="no length"):
+        carry_moved_aside(MappedAction((5.0, 5.0), (5.0, 5.0), 0.1, "left", 0.011, hold_px=(9.0, 9.0), hold_lift_m=0.09), 20.0)

@@ -115,6 +115,10 @@
     <Condition ID="ShowsDemonstratedKnot" />
     <Action ID="MapAction" />
     <Action ID="PlaceWhereTheFirstTryAimed" />
+    <Action ID="CarryAsideForTheHold">
+      <input_port name="hold_within_m" type="double" />
+      <input_port name="carry_aside_m" type="double" />
+    </Action>
     <Action ID="PickAndPlace" />
   </TreeNodesModel>
 </root>

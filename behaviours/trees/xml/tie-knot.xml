@@ -32,6 +32,7 @@
                   <MatchesDemonstration name="Matches Demonstration Before Action?"/>
                   <MapAction name="Map Action"/>
                   <PlaceWhereTheFirstTryAimed name="Place Where The First Try Aimed"/>
+                  <CarryAsideForTheHold name="Carry Aside To Hold Where Demonstrated" hold_within_m="0.007" carry_aside_m="0.02"/>
                   <PickAndPlace name="Pick And Place"/>
                 </Sequence>
               </Fallback>
@@ -140,6 +141,10 @@
     <Condition ID="ShowsDemonstratedKnot" />
     <Action ID="MapAction" />
     <Action ID="PlaceWhereTheFirstTryAimed" />
+    <Action ID="CarryAsideForTheHold">
+      <input_port name="hold_within_m" type="double" />
+      <input_port name="carry_aside_m" type="double" />
+    </Action>
     <Action ID="PickAndPlace" />
   </TreeNodesModel>
 </root>
