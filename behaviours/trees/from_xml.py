@@ -208,7 +208,13 @@ OUR_NODES: dict[str, NodeType] = {
     "MapAction": NodeType(MapAction, "Action"),
     "PlaceWhereTheFirstTryAimed": NodeType(PlaceWhereTheFirstTryAimed, "Action"),
     "CarryAsideForTheHold": NodeType(
-        CarryAsideForTheHold, "Action", {"hold_within_m": Attribute(float, minimum=0.0), "carry_aside_m": Attribute(float, minimum=0.0)}
+        CarryAsideForTheHold,
+        "Action",
+        {
+            "hold_within_m": Attribute(float, minimum=0.0),
+            "slide_up_to_m": Attribute(float, minimum=0.0),
+            "carry_aside_m": Attribute(float, minimum=0.0),
+        },
     ),
     "PickAndPlace": NodeType(PickAndPlace, "Action"),
 }
@@ -337,7 +343,10 @@ class _Reader:
             return node_type.build(name=name, child=children[0], **values)
         if children:
             raise self.error(element, f"a {element.tag} is a leaf and takes no child nodes")
-        return node_type.build(name=name, **values)
+        try:
+            return node_type.build(name=name, **values)
+        except ValueError as error:  # values each fine alone that the node refuses together
+            raise self.error(element, str(error)) from None
 
     def subtree(self, element: ET.Element, trees: dict[str, ET.Element], opened: tuple[str, ...], name: str | None) -> Behaviour:
         self.check_attributes(element, SUBTREE_ATTRIBUTES)

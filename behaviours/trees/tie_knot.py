@@ -28,8 +28,8 @@ shows the crossings the demonstration had after the action, and not those it had
 action counts as taken. Where it does not, the action is mapped again for the new trace, but its place
 stays where the first try aimed: the place is a displacement from the pick, so a move that had carried
 the pick partway would otherwise be carried that far again. Where the arms' room would move a held
-strand more than 7 mm along the cable, the carry's line moves 2 cm aside instead, if the strand can
-then be held where the demonstration held it. The tree's shape does not
+strand 7-15 mm along the cable, the carry's line moves 2 cm aside instead, if the strand can then be
+held where the demonstration held it. The tree's shape does not
 depend on the demonstration (the file is a parameter of `Replay Each Demonstration Action`), so the
 tree ships as a file too (`xml/tie-knot.xml`); the file is read when the tree is built, so a bad one
 stops the session before any motion.
@@ -96,7 +96,9 @@ def create_tie_knot_tree(config: AppConfig) -> py_trees.behaviour.Behaviour:
                             MatchesDemonstration("Matches Demonstration Before Action?"),
                             MapAction("Map Action"),
                             PlaceWhereTheFirstTryAimed("Place Where The First Try Aimed"),
-                            CarryAsideForTheHold("Carry Aside To Hold Where Demonstrated", hold_within_m=0.007, carry_aside_m=0.02),
+                            CarryAsideForTheHold(
+                                "Carry Aside To Hold Where Demonstrated", hold_within_m=0.007, slide_up_to_m=0.015, carry_aside_m=0.02
+                            ),
                             PickAndPlace("Pick And Place"),
                         ],
                     ),
@@ -411,22 +413,27 @@ class PlaceWhereTheFirstTryAimed(py_trees.behaviour.Behaviour):
 
 
 class CarryAsideForTheHold(JobBehaviour):
-    """Where the arms' room would move the held strand more than `hold_within_m` along the cable, the carry's line moves
-    `carry_aside_m` sideways off the strand instead, if that lets the strand be held within `hold_within_m` of the mapping.
+    """Where the arms' room would move the held strand more than `hold_within_m` but no more than `slide_up_to_m` along
+    the cable, the carry's line moves `carry_aside_m` sideways off the strand instead, if the strand can then be held
+    within `hold_within_m` of the mapping.
 
     The planner keeps the grippers 6 cm apart by sliding the held strand along the trace. On a small
-    loop that moves the hold toward the tail, and held there the loop comes up with the carried end
-    (docs/experiments/2026-12-24-overhand-small-loop.md). Moving the carry aside widens the gap while
-    the strand stays held where the demonstration held it.
+    loop that moves the hold a centimetre toward the tail, and held there the loop comes up with the
+    carried end (docs/experiments/2026-12-24-overhand-small-loop.md); moving the carry aside widens the
+    gap while the strand stays held where the demonstration held it. A hold that must slide farther
+    (2-2.5 cm) tied as slid, and lost its knot with the carry aside
+    (docs/experiments/2026-12-24-carry-aside-for-the-hold.md).
     """
 
     reads = (keys.OBSERVATION, keys.STATE, MAPPED_ACTION)
     writes = (MAPPED_ACTION,)
     unexpected_error_kind = FailureKind.PLANNING
 
-    def __init__(self, name: str, hold_within_m: float, carry_aside_m: float):
+    def __init__(self, name: str, hold_within_m: float, slide_up_to_m: float, carry_aside_m: float):
         super().__init__(name)
-        self.hold_within_m, self.carry_aside_m = hold_within_m, carry_aside_m
+        if not 0.0 <= hold_within_m < slide_up_to_m:
+            raise ValueError(f"hold_within_m must lie in [0, slide_up_to_m), got {hold_within_m} and {slide_up_to_m}")
+        self.hold_within_m, self.slide_up_to_m, self.carry_aside_m = hold_within_m, slide_up_to_m, carry_aside_m
 
     def inputs(self):
         return self.blackboard.get(keys.OBSERVATION), self.blackboard.get(keys.STATE), self.blackboard.get(MAPPED_ACTION)
@@ -439,6 +446,8 @@ class CarryAsideForTheHold(JobBehaviour):
         slide = manipulation.hold_slide_m(observation, state, mapped)
         if slide is not None and abs(slide) <= self.hold_within_m:
             return mapped, {"slide_as_mapped_m": slide}, f"the carry as mapped: {_hold_moved(slide)}"
+        if slide is not None and abs(slide) > self.slide_up_to_m:
+            return mapped, {"slide_as_mapped_m": slide}, f"the carry as mapped: {_hold_moved(slide)}, too far to mend by moving it aside"
         aside = manipulation.carry_moved_aside(mapped, self.carry_aside_m)
         aside_slide = manipulation.hold_slide_m(observation, state, aside)
         slides = {"slide_as_mapped_m": slide, "slide_aside_m": aside_slide}

@@ -118,6 +118,7 @@ def held_last_action() -> Demonstration:
         ([0.004], False),  # the arms have room within 7 mm of the mapped hold: the carry as mapped
         ([-0.009, 0.0], True),  # the hold would move 9 mm; with the carry aside it is held where mapped
         ([0.009, 0.009], False),  # moving the carry aside would not keep the hold either
+        ([0.022], False),  # the hold would move 2.2 cm: no small loop's one step, left as mapped
         ([None, 0.002], True),  # no plan as mapped at all
     ],
 )
@@ -375,3 +376,10 @@ def test_a_bad_or_missing_demonstration_file_fails_when_the_tree_is_built(tmp_pa
         config = load_config(overrides={"session": {"tree": "tie-knot", "demonstration": path}})
         with pytest.raises(DemonstrationError, match=named):
             create_tree("tie-knot", config)
+
+
+def test_a_carry_aside_whose_window_is_empty_is_refused_when_the_tree_is_built():
+    from behaviours.trees.tie_knot import CarryAsideForTheHold
+
+    with pytest.raises(ValueError, match="hold_within_m must lie in"):
+        CarryAsideForTheHold("Carry Aside", hold_within_m=0.02, slide_up_to_m=0.015, carry_aside_m=0.02)

@@ -142,6 +142,10 @@ BAD_FILES = {
         ['<CycleLimit name="C">', "max_cycles='ten' is not an integer"],
     ),
     "below the minimum": (main_tree('<MovesStalled name="M" limit="0"/>'), ["limit='0' is below 1"]),
+    "values refused together": (
+        main_tree('<CarryAsideForTheHold name="A" hold_within_m="0.02" slide_up_to_m="0.015" carry_aside_m="0.02"/>'),
+        ['<CarryAsideForTheHold name="A">', "hold_within_m must lie in [0, slide_up_to_m)"],
+    ),
     "not a choice": (main_tree('<KnotFound name="K" rule="fancy"/>'), ['<KnotFound name="K">', "not one of invariants, heuristic"]),
     "unknown config key": (
         main_tree('<CycleLimit name="C" max_cycles="{session.max_cycle}"><AlwaysSuccess/></CycleLimit>'),

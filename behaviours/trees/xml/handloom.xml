@@ -155,6 +155,7 @@
     <Action ID="PlaceWhereTheFirstTryAimed" />
     <Action ID="CarryAsideForTheHold">
       <input_port name="hold_within_m" type="double" />
+      <input_port name="slide_up_to_m" type="double" />
       <input_port name="carry_aside_m" type="double" />
     </Action>
     <Action ID="PickAndPlace" />

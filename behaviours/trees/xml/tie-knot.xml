@@ -32,7 +32,7 @@
                   <MatchesDemonstration name="Matches Demonstration Before Action?"/>
                   <MapAction name="Map Action"/>
                   <PlaceWhereTheFirstTryAimed name="Place Where The First Try Aimed"/>
-                  <CarryAsideForTheHold name="Carry Aside To Hold Where Demonstrated" hold_within_m="0.007" carry_aside_m="0.02"/>
+                  <CarryAsideForTheHold name="Carry Aside To Hold Where Demonstrated" hold_within_m="0.007" slide_up_to_m="0.015" carry_aside_m="0.02"/>
                   <PickAndPlace name="Pick And Place"/>
                 </Sequence>
               </Fallback>
@@ -143,6 +143,7 @@
     <Action ID="PlaceWhereTheFirstTryAimed" />
     <Action ID="CarryAsideForTheHold">
       <input_port name="hold_within_m" type="double" />
+      <input_port name="slide_up_to_m" type="double" />
       <input_port name="carry_aside_m" type="double" />
     </Action>
     <Action ID="PickAndPlace" />
