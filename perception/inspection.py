@@ -344,7 +344,7 @@ def _no_longer_than(result: InspectionResult, cable_length_px: float | None) -> 
     """The result, or OVER_LENGTH where it reached an adapter by a trace longer than any cable."""
     if cable_length_px is None or result.adapter_index is None:
         return result
-    if arc_length(result.trace_px)[-1] <= (1.0 + TRACED_LENGTH_ERROR) * cable_length_px:
+    if arc_length(result.trace_px)[-1] <= _longest_trace_px(cable_length_px):
         return result
     return dataclasses.replace(result, adapter_index=None, ended_by=InspectionEnd.OVER_LENGTH)
 
@@ -426,7 +426,7 @@ def _within_length(points: np.ndarray, starts: np.ndarray, length_px: float) -> 
     """A back trace no longer than its cable: cut at `length_px`, unless it came to a start within the tracer's length error."""
     arc = arc_length(points)
     at_start = _nearest(starts, points[-1], SAME_END_PX) is not None
-    if arc[-1] <= length_px or (at_start and arc[-1] <= (1.0 + TRACED_LENGTH_ERROR) * length_px):
+    if arc[-1] <= length_px or (at_start and arc[-1] <= _longest_trace_px(length_px)):
         return points
     inside = int(np.searchsorted(arc, length_px, side="right"))
     end = [np.interp(length_px, arc, points[:, k]) for k in (0, 1)]
@@ -437,6 +437,11 @@ def _new_ends(backs: Sequence[BackTrace]) -> list[tuple[BackTrace, tuple[float, 
     """(back trace, cable end) for each end a back trace to no traced start found: two if it came back to its adapter."""
     found = [b for b in backs if b.start_index is None and not b.never_left_adapter]
     return [(b, (float(b.trace_px[k][0]), float(b.trace_px[k][1]))) for b in found for k in ((-1, 0) if b.came_back else (-1,))]
+
+
+def _longest_trace_px(cable_length_px: float) -> float:
+    """The longest a trace of one cable of this length measures: the cable and the tracer's own length error."""
+    return (1.0 + TRACED_LENGTH_ERROR) * cable_length_px
 
 
 def _check_cable_length(cable_length_px: float | None) -> None:
