@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 import typing
 from collections.abc import Mapping
 from pathlib import Path
@@ -105,6 +106,8 @@ def _check(value: Any, kind, rules: Mapping, source: str, path: str):
         value = float(value)
     if type(value) is not kind:
         raise ConfigError(source, path, f"a {kind.__name__}", value)
+    if kind is float and not math.isfinite(value):  # YAML's .nan and .inf, or `--max-minutes nan`: no setting means either
+        raise ConfigError(source, path, "a finite number", value)
     if rules.get("choices") and value not in rules["choices"]:
         raise ConfigError(source, path, f"one of {list(rules['choices'])}", value)
     lo, hi = rules.get("min"), rules.get("max")

@@ -38,6 +38,9 @@ def test_user_file_overrides_only_what_it_names(tmp_path):
         ("yumi:\n  adapters_m: [[0.3, -0.2], [0.1]]\n", "yumi.adapters_m[1]", "2 numbers"),
         ("yumi:\n  adapters_m: 0.3\n", "yumi.adapters_m", "a list"),
         ("camera: 3\n", "camera", "mapping"),
+        ("session:\n  max_minutes: .nan\n", "session.max_minutes", "finite"),
+        ("robot:\n  speed_m_per_s: .inf\n", "robot.speed_m_per_s", "finite"),
+        ("yumi:\n  adapters_m: [[0.3, .nan]]\n", "yumi.adapters_m[0][1]", "finite"),
         ("nonsense:\n  a: 1\n", "nonsense", "known key"),
     ],
 )
