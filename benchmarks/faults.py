@@ -34,6 +34,7 @@ from benchmarks import presets  # noqa: E402
 from benchmarks.report import paired_counts, rate_with_interval  # noqa: E402
 from benchmarks.sweep import JobError, run_sweep  # noqa: E402
 from benchmarks.untangling import run_episode, this_machine  # noqa: E402
+from config import arguments  # noqa: E402
 
 RESULTS = Path(__file__).resolve().parent / "results"
 FAULT_PRESETS = presets.PRESETS / "faults"
@@ -206,12 +207,14 @@ def how_it_ran(episodes: list[FaultEpisode], command: str) -> str:
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--tiers", nargs="+", default=["D1", "D2"])
-    parser.add_argument("--seeds", type=int, nargs="+", help="the scenes' seeds (the untangling benchmark's start at 2000)")
+    parser.add_argument("--seeds", type=arguments.seed, nargs="+", help="the scenes' seeds (the untangling benchmark's start at 2000)")
     parser.add_argument("--faults", nargs="+", choices=[FAULT_FREE, *fault_types()], default=[FAULT_FREE, *fault_types()])
-    parser.add_argument("--workers", type=int, default=2, help="CPUs of the local Ray (one episode each)")
+    parser.add_argument("--workers", type=arguments.count, default=2, help="CPUs of the local Ray (one episode each)")
     parser.add_argument("--address", help="a running Ray cluster to run on instead (e.g. auto, or ray://HEAD:10001)")
-    parser.add_argument("--max-minutes", type=float, default=15.0, help="each session's cap on the session clock")
-    parser.add_argument("--hang-minutes", type=float, default=60.0, help="wall time after which an episode counts as hung and is killed")
+    parser.add_argument("--max-minutes", type=arguments.minutes, default=15.0, help="each session's cap on the session clock")
+    parser.add_argument(
+        "--hang-minutes", type=arguments.wall_minutes, default=60.0, help="wall time after which an episode counts as hung and is killed"
+    )
     parser.add_argument("--out", type=Path, default=Path("runs/benchmark-faults"))
     parser.add_argument("--results-dir", type=Path, default=RESULTS, help="where faults_episodes.jsonl and faults.md go")
     parser.add_argument("--report", action="store_true", help="run nothing; rebuild faults.md from the episodes recorded at this cap")

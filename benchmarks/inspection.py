@@ -33,7 +33,11 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from benchmarks.tracing import FIRST_SEED, MULTI_TIERS, Case, scene_cases  # noqa: E402
 from benchmarks.untangling import this_machine  # noqa: E402
-from config import AppConfig, load_config  # noqa: E402
+from config import (  # noqa: E402
+    AppConfig,
+    arguments,  # noqa: E402
+    load_config,
+)
 from hardware.sim.scenes import SceneRejected  # noqa: E402
 from perception.endpoints import detect_endpoints, detect_touching_ends  # noqa: E402
 from perception.inspection import (  # noqa: E402
@@ -246,10 +250,10 @@ def report(rows: list[dict], tiers: tuple[str, ...], seeds: range, methods: tupl
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--scenes", type=int, default=30, help="scenes per tier (30: ~20 min on 2 cores)")
+    parser.add_argument("--scenes", type=arguments.count, default=30, help="scenes per tier (30: ~20 min on 2 cores)")
     parser.add_argument(
         "--first-seed",
-        type=int,
+        type=arguments.seed,
         default=FIRST_SEED,
         help=f"the scenes' first seed: {FIRST_SEED} the reported (held-out) scenes, {DEVELOPMENT_SEED} the development ones rules are chosen on",
     )

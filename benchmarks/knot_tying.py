@@ -24,6 +24,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from benchmarks.report import rate_with_interval  # noqa: E402
 from benchmarks.sweep import JobError, run_sweep  # noqa: E402
 from benchmarks.untangling import this_code, this_machine  # noqa: E402
+from config import arguments  # noqa: E402
+from manipulation.demonstration import DemonstrationError, load_demonstration  # noqa: E402
 
 RESULTS = Path(__file__).resolve().parent / "results"
 PRESET = Path(__file__).resolve().parents[1] / "config" / "presets" / "tasks" / "tie-knot.yaml"
@@ -139,14 +141,23 @@ def report(trials: list[Trial], command: str) -> str:
     )
 
 
+def demonstration_file(text: str) -> str:
+    """An argparse `type`: a demonstration file that loads, checked before any trial runs (a bad one would crash every trial)."""
+    try:
+        load_demonstration(text)
+    except DemonstrationError as error:
+        raise argparse.ArgumentTypeError(str(error)) from None
+    return text
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--demonstrations", nargs="+", default=["config/demonstrations/overhand.yaml"])
+    parser.add_argument("--demonstrations", nargs="+", type=demonstration_file, default=["config/demonstrations/overhand.yaml"])
     parser.add_argument("--tiers", nargs="+", choices=TIERS, default=list(TIERS))
-    parser.add_argument("--seeds", type=int, nargs="+", default=list(range(1000, 1015)), help="the B scenes' seeds")
-    parser.add_argument("--workers", type=int, default=2, help="CPUs of the local Ray (one trial each)")
+    parser.add_argument("--seeds", type=arguments.seed, nargs="+", default=list(range(1000, 1015)), help="the B scenes' seeds")
+    parser.add_argument("--workers", type=arguments.count, default=2, help="CPUs of the local Ray (one trial each)")
     parser.add_argument("--address", help="a running Ray cluster to run on instead")
-    parser.add_argument("--max-minutes", type=float, default=6.0, help="each session's cap on the session clock")
+    parser.add_argument("--max-minutes", type=arguments.minutes, default=6.0, help="each session's cap on the session clock")
     parser.add_argument("--out", type=Path, default=Path("runs/benchmark-knot-tying"))
     parser.add_argument("--results-dir", type=Path, default=RESULTS)
     parser.add_argument("--report", action="store_true", help="run nothing; rebuild knot_tying.md from the trials recorded")

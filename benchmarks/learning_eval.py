@@ -20,6 +20,7 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
+from config import arguments
 from perception.learning.curves import arc_length
 from perception.learning.generate import shard_images
 from perception.learning.inference import load_overunder, load_tracer
@@ -174,7 +175,7 @@ def speed_rows() -> list[str]:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--images", type=int, default=300, help="held-out synthetic images")
+    parser.add_argument("--images", type=arguments.count, default=300, help="held-out synthetic images")
     parser.add_argument("--no-sim", action="store_true", help="skip the simulated scenes")
     args = parser.parse_args()
     torch.set_num_threads(2)

@@ -30,7 +30,7 @@ import numpy as np
 from tqdm import tqdm
 
 from app.wiring import grasp_requirements
-from config import AppConfig, RobotConfig, load_config
+from config import AppConfig, RobotConfig, arguments, load_config
 from hardware.sim.backend import SimBackend, make_sim_backend
 from hardware.sim.scenes import SceneRejected, generate_valid_world, scene_config
 from manipulation import (
@@ -300,7 +300,7 @@ def timing_table(timings: dict) -> list[str]:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--trials", type=int, default=10, help="seeded scenes per tier / knot type")
+    parser.add_argument("--trials", type=arguments.count, default=10, help="seeded scenes per tier / knot type")
     parser.add_argument("--out", type=Path, default=RESULTS)
     args = parser.parse_args()
     config = load_config()

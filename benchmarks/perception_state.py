@@ -33,7 +33,7 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
-from config import load_config
+from config import arguments, load_config
 from hardware.sim.camera import SimCamera
 from hardware.sim.ground_truth import CableTruth, GroundTruth, TruthCrossing, ground_truth
 from hardware.sim.scenes import SceneRejected, generate_valid_world
@@ -80,8 +80,8 @@ class Episode:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--episodes", type=int, default=30, help="scenes per tier")
-    parser.add_argument("--endpoint-episodes", type=int, default=5, help="endpoint-only scenes per D and A tier")
+    parser.add_argument("--episodes", type=arguments.count, default=30, help="scenes per tier")
+    parser.add_argument("--endpoint-episodes", type=arguments.count_or_none, default=5, help="endpoint-only scenes per D and A tier")
     parser.add_argument("--method", default="learned", choices=("learned", "analytic"), help="tracer")
     args = parser.parse_args()
     torch.set_num_threads(1)

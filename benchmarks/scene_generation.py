@@ -17,7 +17,7 @@ import cv2
 import numpy as np
 from tqdm import tqdm
 
-from config import load_config
+from config import arguments, load_config
 from hardware.sim.camera import SimCamera
 from hardware.sim.ground_truth import ground_truth
 from hardware.sim.scenes import TIERS, SceneRejected, build_scene_world, generate_scene, settled_problems
@@ -134,7 +134,7 @@ def table(all_stats: dict[str, TierStats], seeds: int) -> str:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--seeds", type=int, default=5)
+    parser.add_argument("--seeds", type=arguments.count, default=5)
     parser.add_argument("--tiers", default=",".join(TIERS))
     args = parser.parse_args()
     config = load_config()

@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from config import load_config
+from config import arguments, load_config
 from hardware.interfaces import GraspMode, GripperTarget
 from hardware.sim.backend import make_sim_backend
 from hardware.sim.ground_truth import ground_truth
@@ -172,9 +172,9 @@ def table(rows: list[dict]) -> str:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--segments", type=int, nargs="+", default=list(SEGMENT_COUNTS))
+    parser.add_argument("--segments", type=arguments.count, nargs="+", default=list(SEGMENT_COUNTS))
     parser.add_argument("--compare", type=Path, help="a config file to measure the tier scenes under as well, interleaved")
-    parser.add_argument("--rounds", type=int, default=ROUNDS, help="runs per tier scene and config (medians reported)")
+    parser.add_argument("--rounds", type=arguments.count, default=ROUNDS, help="runs per tier scene and config (medians reported)")
     args = parser.parse_args()
     configs = {"defaults": load_config()}
     if args.compare is not None:

@@ -24,6 +24,7 @@ from tqdm import tqdm
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from benchmarks.untangling import this_machine  # noqa: E402
+from config import arguments  # noqa: E402
 
 RESULTS = Path(__file__).resolve().parent / "results"
 
@@ -45,10 +46,10 @@ def resources() -> Resources:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--sessions", type=int, default=50)
+    parser.add_argument("--sessions", type=arguments.count, default=50)
     parser.add_argument("--tier", default="D1")
-    parser.add_argument("--first-seed", type=int, default=0)
-    parser.add_argument("--max-minutes", type=float, default=0.5, help="session clock cap of each session")
+    parser.add_argument("--first-seed", type=arguments.seed, default=0)
+    parser.add_argument("--max-minutes", type=arguments.minutes, default=0.5, help="session clock cap of each session")
     parser.add_argument("--out", default="runs/benchmark-soak")
     parser.add_argument("--results", default=str(RESULTS / "soak.md"))
     args = parser.parse_args(argv)

@@ -40,7 +40,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from benchmarks.photo_cables import photo_scene  # noqa: E402
 from benchmarks.tracing import FIRST_SEED, MULTI_TIERS, SINGLE_TIERS, TOLERANCE_MARGIN_PX, collect  # noqa: E402
-from config import load_config  # noqa: E402
+from config import (
+    arguments,  # noqa: E402
+    load_config,  # noqa: E402
+)
 from perception.learning.appearance import AppearanceSpec  # noqa: E402
 from perception.learning.curves import CurveSpec  # noqa: E402
 from perception.learning.synth import RANDOMISED, SynthSpec, synth_image  # noqa: E402
@@ -281,9 +284,9 @@ def speed_line(outcomes: list[Outcome], tracers: list[str]) -> str:
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--sim-episodes", type=int, default=3, help="held-out seeds per sim tier")
-    parser.add_argument("--synth-scenes", type=int, default=12, help="scenes per synthetic variation")
-    parser.add_argument("--photo-scenes", type=int, default=30, help="photo scenes per kind (single, multi)")
+    parser.add_argument("--sim-episodes", type=arguments.count, default=3, help="held-out seeds per sim tier")
+    parser.add_argument("--synth-scenes", type=arguments.count, default=12, help="scenes per synthetic variation")
+    parser.add_argument("--photo-scenes", type=arguments.count, default=30, help="photo scenes per kind (single, multi)")
     parser.add_argument(
         "--tracer", nargs="+", type=Path, default=[Path("perception/models/tracer.pt")], help="learned checkpoints to compare"
     )

@@ -33,7 +33,11 @@ from tqdm import tqdm
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from config import AppConfig, load_config  # noqa: E402
+from config import (  # noqa: E402
+    AppConfig,
+    arguments,  # noqa: E402
+    load_config,
+)
 from hardware.sim.camera import SimCamera  # noqa: E402
 from hardware.sim.ground_truth import ground_truth  # noqa: E402
 from hardware.sim.scenes import VARIATIONS, SceneRejected, apply_variation, generate_valid_world  # noqa: E402
@@ -332,12 +336,14 @@ def model_note(methods: tuple[str, ...]) -> str:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--episodes", type=int, default=10, help="scenes per tier (10: ~15-20 min on 2 cores)")
-    parser.add_argument("--variation-episodes", type=int, default=3, help=f"scenes per cable variation ({VARIATION_TIER})")
+    parser.add_argument("--episodes", type=arguments.count, default=10, help="scenes per tier (10: ~15-20 min on 2 cores)")
+    parser.add_argument(
+        "--variation-episodes", type=arguments.count_or_none, default=3, help=f"scenes per cable variation ({VARIATION_TIER})"
+    )
     parser.add_argument("--methods", nargs="+", default=list(METHODS), choices=METHODS)
     parser.add_argument("--tiers", nargs="+", default=list(SINGLE_TIERS + MULTI_TIERS), choices=SINGLE_TIERS + MULTI_TIERS)
     parser.add_argument("--edge-buffers", nargs="+", type=float, help="instead: sweep the edge buffer (px), write tracing_edge.md")
-    parser.add_argument("--threads", type=int, default=1, help="torch threads for the learned tracer")
+    parser.add_argument("--threads", type=arguments.count, default=1, help="torch threads for the learned tracer")
     args = parser.parse_args()
     import torch
 

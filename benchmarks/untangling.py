@@ -45,6 +45,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from benchmarks import presets, report  # noqa: E402
 from benchmarks.sweep import JobError, run_sweep  # noqa: E402
+from config import arguments  # noqa: E402
 from config.numerics import numpy_simd  # noqa: E402
 
 RESULTS = Path(__file__).resolve().parent / "results"
@@ -350,10 +351,10 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--set", default="development", help="the seed set of seed_sets.yaml: development or test")
     parser.add_argument("--tiers", nargs="+", default=["D1", "D2", "D3"])
-    parser.add_argument("--episodes", type=int, help="the first N seeds of the set (default: all of it)")
+    parser.add_argument("--episodes", type=arguments.count, help="the first N seeds of the set (default: all of it)")
     parser.add_argument(
         "--seeds",
-        type=int,
+        type=arguments.seed,
         nargs="+",
         help="run these seeds instead of the set's (to rerun some, or split a run across machines)",
     )
@@ -366,9 +367,9 @@ def main(argv: list[str] | None = None) -> None:
         help=f"the systems to run: {presets.DEFAULT} (the defaults) or NAME for config/presets/NAME.yaml; known: "
         f"{', '.join(presets.names())} (default: {' '.join(DEFAULT_PRESETS)})",
     )
-    parser.add_argument("--workers", type=int, default=2, help="CPUs of the local Ray (one episode each)")
+    parser.add_argument("--workers", type=arguments.count, default=2, help="CPUs of the local Ray (one episode each)")
     parser.add_argument("--address", help="a running Ray cluster to run on instead (e.g. auto, or ray://HEAD:10001)")
-    parser.add_argument("--max-minutes", type=float, default=15.0)
+    parser.add_argument("--max-minutes", type=arguments.minutes, default=15.0)
     parser.add_argument("--out", default="runs/benchmark-untangling", help="session records go to OUT/<preset>/")
     parser.add_argument("--results", help="the table (default: results/untangling.md, or untangling_<set>.md for another set)")
     parser.add_argument("--episodes-file", help="default: results/untangling_episodes.jsonl, or untangling_<set>_episodes.jsonl")

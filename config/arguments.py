@@ -1,0 +1,80 @@
+"""Argparse types for the benchmarks' command lines: a count, seed or time no run can use is refused before anything runs.
+
+The seed and minutes take the ranges of `session.seed` and `session.max_minutes`, so an option refuses
+what the config key would. Without them `--scenes 0` ran nothing and wrote an empty table over the
+committed one, and a negative seed failed only inside the first episode.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import math
+
+from config.schema import SessionConfig
+
+
+def _session_range(name: str) -> tuple:
+    """The range config gives `session.<name>`, so an option and the config key refuse the same values."""
+    (rules,) = [f.metadata for f in dataclasses.fields(SessionConfig) if f.name == name]
+    return rules["min"], rules["max"]
+
+
+_SEEDS = _session_range("seed")
+_MINUTES = _session_range("max_minutes")
+
+
+def count(text: str) -> int:
+    """How many of something to run: a whole number of at least 1."""
+    return _whole(text, least=1)
+
+
+def count_or_none(text: str) -> int:
+    """How many of an optional extra to run: a whole number of at least 0 (0 runs none)."""
+    return _whole(text, least=0)
+
+
+def seed(text: str) -> int:
+    """A scene's seed, in the range `session.seed` takes."""
+    lo, hi = _SEEDS
+    value = _whole(text, least=lo)
+    if value > hi:
+        raise argparse.ArgumentTypeError(f"a seed is at most {hi}, got {text!r}")
+    return value
+
+
+def minutes(text: str) -> float:
+    """A session's cap in minutes, in the range `session.max_minutes` takes."""
+    lo, hi = _MINUTES
+    value = _finite_minutes(text)
+    if not lo <= value <= hi:
+        raise argparse.ArgumentTypeError(f"expected minutes in [{lo}, {hi}], got {text!r}")
+    return value
+
+
+def wall_minutes(text: str) -> float:
+    """A wall-clock limit in minutes: any finite time above 0."""
+    value = _finite_minutes(text)
+    if value <= 0:
+        raise argparse.ArgumentTypeError(f"expected minutes above 0, got {text!r}")
+    return value
+
+
+def _finite_minutes(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number of minutes, got {text!r}") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"expected a finite number of minutes, got {text!r}")
+    return value
+
+
+def _whole(text: str, least: int) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if value < least:
+        raise argparse.ArgumentTypeError(f"expected a whole number of at least {least}, got {text!r}")
+    return value

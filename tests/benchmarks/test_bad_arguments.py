@@ -1,0 +1,28 @@
+"""A benchmark given an option no run can use stops before running anything, and leaves what was saved alone."""
+
+from __future__ import annotations
+
+import pytest
+
+
+def test_a_zero_scene_inspection_run_is_refused_and_its_table_left_alone(tmp_path, monkeypatch, capsys):
+    """Before, `--scenes 0` ran nothing and wrote an empty table over the committed one."""
+    from benchmarks import inspection
+
+    table = tmp_path / "inspection.md"
+    table.write_text("the committed table\n")
+    monkeypatch.setattr("sys.argv", ["inspection.py", "--scenes", "0", "--results", str(table), "--scenes-file", str(tmp_path / "s.jsonl")])
+    with pytest.raises(SystemExit) as exited:
+        inspection.main()
+    assert exited.value.code == 2 and "--scenes" in capsys.readouterr().err
+    assert table.read_text() == "the committed table\n"
+
+
+def test_a_missing_demonstration_is_named_before_any_trial(tmp_path, capsys):
+    from benchmarks import knot_tying
+
+    missing = tmp_path / "missing.yaml"
+    with pytest.raises(SystemExit) as exited:
+        knot_tying.main(["--demonstrations", str(missing), "--tiers", "B1", "--seeds", "1", "--results-dir", str(tmp_path / "results")])
+    assert exited.value.code == 2 and str(missing) in capsys.readouterr().err
+    assert not (tmp_path / "results").exists()

@@ -1,0 +1,39 @@
+"""The benchmarks' option types refuse a count, seed or time no run can use, before anything runs."""
+
+from __future__ import annotations
+
+import argparse
+
+import pytest
+
+from config import arguments
+
+
+@pytest.mark.parametrize(
+    "kind, text, rule",
+    [
+        (arguments.count, "0", "at least 1"),
+        (arguments.count, "2.5", "whole number"),
+        (arguments.count_or_none, "-1", "at least 0"),
+        (arguments.seed, "-3", "at least 0"),
+        (arguments.seed, "2147483648", "at most 2147483647"),
+        (arguments.minutes, "nan", "finite"),
+        (arguments.minutes, "0", "[0.01, 600.0]"),
+        (arguments.minutes, "six", "number of minutes"),
+        (arguments.wall_minutes, "0", "above 0"),
+        (arguments.wall_minutes, "inf", "finite"),
+    ],
+)
+def test_a_value_no_run_can_use_is_refused_with_the_rule(kind, text, rule):
+    with pytest.raises(argparse.ArgumentTypeError, match=repr(text)) as caught:
+        kind(text)
+    assert rule in str(caught.value)
+
+
+def test_values_a_run_can_use_pass_through():
+    assert (arguments.count("3"), arguments.count_or_none("0"), arguments.seed("2147483647"), arguments.minutes("6")) == (
+        3,
+        0,
+        2**31 - 1,
+        6.0,
+    )
