@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import os
 import sys
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -203,6 +204,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("script", choices=sorted(SCRIPTS), help="which knot the teacher ties")
     parser.add_argument("--out", type=Path, required=True, help="demonstration file to write")
     args = parser.parse_args(argv)
+    folder = args.out.parent
+    if not folder.is_dir() or not os.access(folder, os.W_OK):  # found now, not after the teacher's moves
+        parser.error(f"--out {args.out}: the folder {folder} does not exist or cannot be written")
     return record(args.script, args.out)
 
 

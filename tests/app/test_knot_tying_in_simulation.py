@@ -179,3 +179,12 @@ def test_the_shipped_figure_eight_ties_when_replayed_on_a_b1_cable(tmp_path, mon
     summary = yaml.safe_load((folder / "summary.json").read_text())
     assert summary["ground_truth_closures"] == ["4_1"] and len(summary["actions"]) == 6  # tied, by the simulator's ground truth
     assert summary["result"] == "success"  # and the tree's last look names the figure-eight
+
+
+def test_a_demonstration_bound_for_a_folder_that_cannot_be_written_is_refused_before_the_teacher_moves(tmp_path, capsys, monkeypatch):
+    from app import demonstrate
+
+    monkeypatch.setattr(demonstrate, "record", lambda *args: pytest.fail("the teacher moved"))
+    with pytest.raises(SystemExit) as exited:
+        demonstrate.main(["overhand", "--out", str(tmp_path / "missing" / "mine.yaml")])
+    assert exited.value.code == 2 and "missing" in capsys.readouterr().err
