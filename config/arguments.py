@@ -1,4 +1,4 @@
-"""Argparse types for the benchmarks' command lines: a count, seed or time no run can use is refused before anything runs.
+"""Argparse types for the command lines (benchmarks, data generation, training): a value no run can use is refused first.
 
 The seed and minutes take the ranges of `session.seed` and `session.max_minutes`, so an option refuses
 what the config key would. Without them `--scenes 0` ran nothing and wrote an empty table over the
@@ -57,6 +57,17 @@ def wall_minutes(text: str) -> float:
     value = _finite_minutes(text)
     if value <= 0:
         raise argparse.ArgumentTypeError(f"expected minutes above 0, got {text!r}")
+    return value
+
+
+def positive(text: str) -> float:
+    """A finite number above 0 (a learning rate, a length)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"expected a finite number above 0, got {text!r}")
     return value
 
 

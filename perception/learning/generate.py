@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from config import arguments
 from perception.learning.dataset import shard_name, write_manifest, write_shard
 from perception.learning.synth import SYNTH_SPECS, SynthSpec, synth_image
 
@@ -66,10 +67,10 @@ def generate(out: Path, images: int, seed: int, workers: int, shard_size: int, c
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--out", type=Path, required=True)
-    parser.add_argument("--images", type=int, default=30000)
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--workers", type=int, default=2)
-    parser.add_argument("--shard-size", type=int, default=200)
+    parser.add_argument("--images", type=arguments.count, default=30000)
+    parser.add_argument("--seed", type=arguments.count_or_none, default=0)
+    parser.add_argument("--workers", type=arguments.count, default=2)
+    parser.add_argument("--shard-size", type=arguments.count, default=200)
     parser.add_argument("--spec", choices=sorted(SYNTH_SPECS), default="sim-look", help="the image distribution (synth.SYNTH_SPECS)")
     args = parser.parse_args(argv)
     command = "python -m perception.learning.generate " + shlex.join(argv if argv is not None else sys.argv[1:])

@@ -17,6 +17,7 @@ import numpy as np
 import torch
 from torch.nn import functional as F
 
+from config import arguments
 from perception.learning.dataset import SynthDataset
 from perception.learning.models import CLASSIFIER_CONFIGS, OverUnderNet, parameter_count
 from perception.learning.samples import CrossingSamples, SampleSpec, crossing_sample_set
@@ -117,7 +118,7 @@ def parser() -> argparse.ArgumentParser:
     p = training_parser(
         __doc__, out="perception/models/overunder.pt", checkpoint_dir="runs/train_classifier", epochs=6, models=CLASSIFIER_CONFIGS
     )
-    p.add_argument("--val-images", type=int, default=2000)
+    p.add_argument("--val-images", type=arguments.count, default=2000)
     return p
 
 

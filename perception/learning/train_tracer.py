@@ -18,6 +18,7 @@ import numpy as np
 import torch
 from torch.nn import functional as F
 
+from config import arguments
 from perception.learning.dataset import SynthDataset
 from perception.learning.inference import read_checkpoint
 from perception.learning.models import TRACER_CONFIGS, TracerUNet, parameter_count
@@ -126,8 +127,8 @@ def initial_weights(path: Path, model_name: str) -> dict:
 
 def parser() -> argparse.ArgumentParser:
     p = training_parser(__doc__, out="perception/models/tracer.pt", checkpoint_dir="runs/train_tracer", epochs=3, models=TRACER_CONFIGS)
-    p.add_argument("--train-samples", type=int, default=100_000)
-    p.add_argument("--val-samples", type=int, default=4000)
+    p.add_argument("--train-samples", type=arguments.count, default=100_000)
+    p.add_argument("--val-samples", type=arguments.count, default=4000)
     p.add_argument("--init", type=Path, help="start from this tracer checkpoint's weights (fine-tuning) instead of random ones")
     return p
 

@@ -22,6 +22,7 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
+from config import arguments
 from perception.learning.dataset import SynthDataset
 from perception.learning.synth import augment
 
@@ -155,13 +156,13 @@ def training_parser(description: str, *, out: str, checkpoint_dir: str, epochs: 
     p.add_argument("--val-data", type=Path, default=Path("data/synth-val"))
     p.add_argument("--out", type=Path, default=Path(out))
     p.add_argument("--checkpoint-dir", type=Path, default=Path(checkpoint_dir))
-    p.add_argument("--epochs", type=int, default=epochs)
-    p.add_argument("--images", type=int, default=0, help="use only the first N training images (0: all)")
-    p.add_argument("--batch", type=int, default=64)
-    p.add_argument("--lr", type=float, default=2e-3)
+    p.add_argument("--epochs", type=arguments.count, default=epochs)
+    p.add_argument("--images", type=arguments.count_or_none, default=0, help="use only the first N training images (0: all)")
+    p.add_argument("--batch", type=arguments.count, default=64)
+    p.add_argument("--lr", type=arguments.positive, default=2e-3)
     p.add_argument("--model", choices=sorted(models), default="small")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--threads", type=int, default=2)
+    p.add_argument("--seed", type=arguments.count_or_none, default=0)
+    p.add_argument("--threads", type=arguments.count, default=2)
     return p
 
 
