@@ -128,7 +128,10 @@ def _progress_line() -> str:
 
 
 def _wait_for_key() -> None:
-    answer = input("press Enter to tick, q then Enter to stop: ")
+    try:
+        answer = input("press Enter to tick, q then Enter to stop: ")
+    except EOFError:  # Ctrl-D, or piped input that ran out: no key will come, so stop as for q
+        raise KeyboardInterrupt("the step-mode input ended") from None
     if answer.strip().lower() == "q":
         raise KeyboardInterrupt
 

@@ -1,5 +1,6 @@
 """A short simulated session leaves a complete record and exits by what it concluded."""
 
+import io
 import json
 
 import pytest
@@ -64,3 +65,13 @@ def test_command_line_covers_the_session_options():
         "none",
         True,
     )
+
+
+@pytest.mark.slow
+def test_step_mode_whose_input_ends_stops_the_session_and_finishes_its_record(tmp_path, monkeypatch):
+    """Ctrl-D, or a pipe that runs dry, at the step prompt: before, an EOFError traceback and no summary."""
+    monkeypatch.setattr("sys.stdin", io.StringIO("\n"))  # one tick's Enter, then the end of the input
+    assert main(["--scene", "C1", "--seed", "1", "--out", str(tmp_path), "--max-minutes", "0.25", "--snapshots", "none", "--step"]) == 1
+    (folder,) = tmp_path.iterdir()
+    summary = json.loads((folder / "summary.json").read_text())
+    assert (summary["result"], summary["failure_message"]) == ("cancelled/interrupted", "the step-mode input ended")
