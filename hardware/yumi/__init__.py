@@ -21,7 +21,6 @@ import numpy as np
 from config import AppConfig
 from hardware.interfaces import HardwareError
 from hardware.workspace import Workspace
-from hardware.yumi.calibration import load_calibration
 from hardware.yumi.camera import PhoxiCamera, open_phoxi
 from hardware.yumi.controller import connect
 from hardware.yumi.credentials import controller_password, controller_url
@@ -72,6 +71,9 @@ def make_yumi_backend(config: AppConfig) -> YumiBackend:
         )
     url = controller_url(yumi)
     password = controller_password(yumi)
+    # imported here, so `python -m hardware.yumi.calibration` does not find its module loaded by the package first
+    from hardware.yumi.calibration import load_calibration
+
     calibration = (
         load_calibration(yumi.camera_calibration_file) if yumi.camera_calibration_file else None
     )  # a bad file fails before any connection

@@ -9,6 +9,7 @@ from __future__ import annotations
 import dataclasses
 import importlib.util
 import math
+import subprocess
 import sys
 import types
 from pathlib import Path
@@ -650,3 +651,15 @@ def test_the_camera_keys_reach_the_camera_through_the_config_loader(tmp_path):
                 camera.capture()
             assert device.clock.now - start == pytest.approx(timeout_s, abs=0.05) and device.nodes[trigger].executed == 1
             assert camera.height_m == pytest.approx(1.3 if calibration else 1.0)
+
+
+def test_the_calibration_command_runs_without_a_module_loaded_twice():
+    """The package imported its calibration module, so `python -m` warned that it found it already loaded."""
+    ran = subprocess.run(
+        [sys.executable, "-W", "error::RuntimeWarning", "-m", "hardware.yumi.calibration", "--help"],
+        capture_output=True,
+        text=True,
+        cwd=Path(__file__).resolve().parents[2],
+        check=False,
+    )
+    assert ran.returncode == 0, ran.stderr
