@@ -134,13 +134,16 @@ def write_json_atomically(path: Path, data) -> Path:
 
 
 def read_events(folder: Path) -> list[dict]:
-    """The events of a record; a last line cut off by a killed process is left out."""
+    """The events of a record, up to the first line that is not a whole event (a kill can cut the last one, or leave junk)."""
     events = []
-    for line in (Path(folder) / "events.jsonl").read_text().splitlines():
+    for line in (Path(folder) / "events.jsonl").read_text(errors="replace").splitlines():
         try:
-            events.append(json.loads(line))
+            event = json.loads(line)
         except json.JSONDecodeError:
             break
+        if not isinstance(event, dict) or "type" not in event:
+            break
+        events.append(event)
     return events
 
 

@@ -46,6 +46,8 @@ def _read_yaml(path: Path) -> dict:
         raise ConfigError(str(path), "<file>", "an existing YAML file")
     try:
         data = yaml.safe_load(path.read_text()) or {}
+    except UnicodeDecodeError:
+        raise ConfigError(str(path), "<file>", "a UTF-8 text file") from None
     except yaml.YAMLError as error:
         raise ConfigError(str(path), "<file>", f"valid YAML ({error})") from None
     if not isinstance(data, dict):

@@ -93,6 +93,8 @@ def load_demonstration(path: str | Path) -> Demonstration:
         text = path.read_text()
     except OSError as error:
         raise DemonstrationError(path, "<file>", "a readable demonstration file", error.strerror) from None
+    except UnicodeDecodeError:
+        raise DemonstrationError(path, "<file>", "a UTF-8 text file") from None
     try:
         data = yaml.safe_load(text)
     except yaml.YAMLError as error:

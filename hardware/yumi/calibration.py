@@ -358,6 +358,8 @@ def load_calibration(path: str | Path) -> CellCalibration:
         raise CalibrationFileError(p, "<file>", "an existing file (python -m hardware.yumi.calibration solve writes one)")
     try:
         data = yaml.safe_load(p.read_text())
+    except UnicodeDecodeError:
+        raise CalibrationFileError(p, "<file>", "a UTF-8 text file") from None
     except yaml.YAMLError as error:
         raise CalibrationFileError(p, "<file>", f"valid YAML ({error})") from None
     if not isinstance(data, dict):
@@ -445,7 +447,7 @@ def load_touches(path: str | Path) -> list[tuple[int, tuple[float, float, float]
     p = Path(path)
     try:
         data = yaml.safe_load(p.read_text())
-    except (OSError, yaml.YAMLError) as error:
+    except (OSError, UnicodeDecodeError, yaml.YAMLError) as error:
         raise CalibrationError(f"touches file {p}: {error}") from None
     if not isinstance(data, dict) or data.get("version") != TOUCHES_VERSION or not isinstance(data.get("touches"), list):
         raise CalibrationError(f"touches file {p}: expected version: {TOUCHES_VERSION} and a list under touches:")

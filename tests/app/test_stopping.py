@@ -75,6 +75,15 @@ def test_the_summariser_skips_a_torn_last_line_and_never_overwrites_a_sessions_o
     assert rebuilt["last_failure"]["code"] == "grasp_missed" and len(rebuilt["actions"]) == 1
 
 
+def test_the_summariser_stops_at_junk_a_kill_left_in_the_events(tmp_path, capsys):
+    start = {"t_wall_s": 0.0, "type": "session_start", "tree": "untangle", "backend": "sim", "scene": "D1", "seed": 2}
+    cycle = {"t_wall_s": 1.0, "type": "cycle", "cycle": 1}
+    (tmp_path / "events.jsonl").write_bytes((json.dumps(start) + "\n" + json.dumps(cycle) + "\n").encode() + b"\x00\xff\x00\n7\n")
+    assert record_main(["summarise", str(tmp_path)]) == 0
+    rebuilt = json.loads((tmp_path / "summary.json").read_text())
+    assert (rebuilt["ended"], rebuilt["cycles"], rebuilt["seed"]) == (False, 1, 2)
+
+
 def test_the_summariser_names_a_folder_that_is_no_record(tmp_path, capsys):
     with pytest.raises(SystemExit) as stopped:
         record_main(["summarise", str(tmp_path)])

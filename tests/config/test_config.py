@@ -58,6 +58,10 @@ def test_missing_and_malformed_files_are_named(tmp_path):
         load_config(tmp_path / "nope.yaml")
     with pytest.raises(ConfigError, match="valid YAML"):
         load_config(write(tmp_path, "cable: [1,\n"))
+    binary = tmp_path / "binary.yaml"
+    binary.write_bytes(b"\xff\xfe\x00cable: 1")
+    with pytest.raises(ConfigError, match=r"binary\.yaml: <file>: expected a UTF-8 text file"):
+        load_config(binary)
 
 
 def test_in_code_overrides_are_checked_too():

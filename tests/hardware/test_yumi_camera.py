@@ -497,6 +497,9 @@ def test_a_missing_or_unreadable_calibration_file_is_refused(tmp_path):
     (tmp_path / "broken.yaml").write_text("table_from_camera: [[1, 0\n")
     with pytest.raises(CalibrationFileError, match=r"broken.yaml: <file>: expected valid YAML"):
         load_calibration(tmp_path / "broken.yaml")
+    (tmp_path / "binary.yaml").write_bytes(b"\xff\xfe\x00format")
+    with pytest.raises(CalibrationFileError, match=r"binary.yaml: <file>: expected a UTF-8 text file"):
+        load_calibration(tmp_path / "binary.yaml")
 
 
 def test_the_backend_loads_the_calibration_file_the_config_names(tmp_path):

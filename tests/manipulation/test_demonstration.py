@@ -140,6 +140,10 @@ def test_malformed_yaml_and_a_missing_file_are_named(tmp_path):
         load_demonstration(broken)
     with pytest.raises(DemonstrationError, match=r"absent\.yaml: field '<file>': expected a readable demonstration file"):
         load_demonstration(tmp_path / "absent.yaml")
+    binary = tmp_path / "binary.yaml"
+    binary.write_bytes(b"\xff\xfe\x00format")
+    with pytest.raises(DemonstrationError, match=r"binary\.yaml: field '<file>': expected a UTF-8 text file"):
+        load_demonstration(binary)
     scalar = tmp_path / "scalar.yaml"
     scalar.write_text("just words\n")
     with pytest.raises(DemonstrationError, match="field '<root>': expected a mapping"):
