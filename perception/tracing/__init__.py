@@ -50,9 +50,11 @@ def trace(
     """
     started = time.perf_counter()
     known = check_trace_inputs(image, start_xy, method=method, endpoints=endpoints)
+    if model is not None and not (hasattr(model, "predict") and hasattr(model, "crop_px")):
+        raise TraceInputError(f"model must be a loaded tracer (perception.learning.inference.load_tracer), got {type(model).__name__}")
+    rules = rules or StopRules(step_px=step_px, max_steps=max_steps)
     cable = prepare(image)
     start = snap_start(cable, start_xy)
-    rules = rules or StopRules(step_px=step_px, max_steps=max_steps)
     if method == "analytic":
         points, end, steps = trace_analytic(cable, start, rules, known)
         confidence = np.ones(steps)

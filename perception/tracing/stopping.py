@@ -7,12 +7,14 @@ no cable lies ahead, or a proposal lands off the cable, the trace ends on the ca
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
+import numbers
+from dataclasses import dataclass, fields
 from typing import Protocol
 
 import numpy as np
 
-from perception.tracing.image_input import CableImage
+from perception.tracing.image_input import CableImage, TraceInputError
 from perception.tracing.result import TraceEnd
 
 # The paper stopped 50 px (top/bottom) and 30 px (left/right) from the border of a 773 x 1032 image.
@@ -52,6 +54,19 @@ class StopRules:
     endpoint_min_path_px: float = ENDPOINT_MIN_PATH_PX
     retrace_points: int = RETRACE_POINTS
     retrace_radius_px: float = RETRACE_RADIUS_PX
+
+    def __post_init__(self):
+        """Refuse rules no trace can follow, naming the field: a library caller has no config check before it."""
+        for field in fields(self):
+            value = getattr(self, field.name)
+            if field.type == "int":
+                need, ok = "a whole number of at least 1", isinstance(value, numbers.Integral) and value >= 1
+            elif field.name == "step_px":
+                need, ok = "a finite number of pixels above 0", isinstance(value, numbers.Real) and math.isfinite(value) and value > 0
+            else:
+                need, ok = "a finite number of pixels, 0 or more", isinstance(value, numbers.Real) and math.isfinite(value) and value >= 0
+            if isinstance(value, bool) or not ok:
+                raise TraceInputError(f"{field.name} must be {need}, got {value!r}")
 
 
 class Stepper(Protocol):

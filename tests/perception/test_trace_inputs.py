@@ -76,6 +76,30 @@ def test_trace_and_estimate_name_a_bad_start_point(image, start, message):
         estimate(image, start, method="analytic")
 
 
+BAD_RULES = [
+    pytest.param({"step_px": 0}, "step_px must be a finite number of pixels above 0, got 0", id="no step"),
+    pytest.param({"step_px": -12.0}, "step_px must be a finite number of pixels above 0", id="a step back"),
+    pytest.param({"step_px": float("nan")}, "step_px must be a finite number of pixels above 0, got nan", id="NaN step"),
+    pytest.param({"max_steps": 0}, "max_steps must be a whole number of at least 1, got 0", id="no steps"),
+    pytest.param({"max_steps": 2.5}, "max_steps must be a whole number of at least 1, got 2.5", id="half a step"),
+    pytest.param({"max_steps": True}, "max_steps must be a whole number of at least 1, got True", id="a flag"),
+]
+
+
+@pytest.mark.parametrize(("rule", "message"), BAD_RULES)
+def test_trace_and_estimate_name_a_bad_step_rule_before_any_work(image, rule, message, monkeypatch):
+    monkeypatch.setattr(tracing, "prepare", lambda *a, **k: pytest.fail("the image was prepared before the rules were checked"))
+    with pytest.raises(TraceInputError, match=message):
+        trace(image, (30.0, 60.0), method="analytic", **rule)
+    with pytest.raises(TraceInputError, match=message):
+        estimate(image, (30.0, 60.0), method="analytic", **rule)
+
+
+def test_trace_names_a_model_that_is_not_a_loaded_tracer(image):
+    with pytest.raises(TraceInputError, match="model must be a loaded tracer .* got str"):
+        trace(image, (30.0, 60.0), model="checkpoints/tracer.pt")
+
+
 def test_bad_input_is_refused_before_any_work(image, monkeypatch):
     """Neither the image's preparation nor the trace runs: the error comes first and alone."""
 
