@@ -65,6 +65,12 @@ def main(argv: list[str] | None = None) -> int:
     except ConfigError as error:
         print(f"configuration error: {error}", file=sys.stderr)
         return 2
+    if args.scene is not None and config.session.backend != "sim":
+        print(
+            f"--scene {args.scene} picks a simulated scene; the {config.session.backend} cell's scene is what its camera sees",
+            file=sys.stderr,
+        )
+        return 2
     from app.backends import SessionSetupError
     from app.session import RECORD_FAILED, run_session
     from app.stopping import StopRequests

@@ -52,6 +52,13 @@ def test_unknown_scene_tier_is_named(tmp_path, capsys):
     assert not list(tmp_path.iterdir())  # a session that never started leaves no record
 
 
+def test_a_simulated_scene_asked_of_the_real_cell_is_refused_before_it_connects(tmp_path, capsys):
+    assert main(["--backend", "yumi", "--scene", "D2", "--out", str(tmp_path)]) == 2
+    error = capsys.readouterr().err
+    assert "--scene D2 picks a simulated scene" in error and "rws_url" not in error
+    assert not list(tmp_path.iterdir())
+
+
 def test_command_line_covers_the_session_options():
     args = parse_args(
         ["--tree", "untangle", "--backend", "sim", "--scene", "D2", "--seed", "4", "--max-minutes", "3", "--snapshots", "none", "--step"]
