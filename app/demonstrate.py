@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import os
 import sys
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -24,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from config import load_config
+from config import arguments, load_config
 
 PRESET = Path(__file__).resolve().parents[1] / "config" / "presets" / "tasks" / "tie-knot.yaml"
 TEACHING_MIDDLE_M = (0.0, -0.05)
@@ -202,11 +201,10 @@ def record(script: str, out: Path, printer=print) -> int:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("script", choices=sorted(SCRIPTS), help="which knot the teacher ties")
-    parser.add_argument("--out", type=Path, required=True, help="demonstration file to write")
+    parser.add_argument(
+        "--out", type=arguments.output_file, required=True, help="demonstration file to write (checked before the teacher's moves)"
+    )
     args = parser.parse_args(argv)
-    folder = args.out.parent
-    if not folder.is_dir() or not os.access(folder, os.W_OK):  # found now, not after the teacher's moves
-        parser.error(f"--out {args.out}: the folder {folder} does not exist or cannot be written")
     return record(args.script, args.out)
 
 

@@ -90,8 +90,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--tiers", nargs="+", default=["D1", "D2", "D3"])
     parser.add_argument("--seeds", nargs="+", type=arguments.seed, default=[2000, 2001])
     parser.add_argument("--max-minutes", type=arguments.minutes, default=4.0, help="session clock cap of each measured session")
-    parser.add_argument("--out", default="runs/benchmark-compute-costs")
-    parser.add_argument("--results", default=str(RESULTS / "compute_costs.md"))
+    parser.add_argument("--out", type=arguments.output_folder, default="runs/benchmark-compute-costs")
+    parser.add_argument("--results", type=arguments.output_file, default=str(RESULTS / "compute_costs.md"))
     parser.add_argument("--report", action="store_true", help="run nothing; fit the records already under --out")
     args = parser.parse_args(argv)
     events, loads = [], None if args.report else []

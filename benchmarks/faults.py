@@ -215,8 +215,8 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument(
         "--hang-minutes", type=arguments.wall_minutes, default=60.0, help="wall time after which an episode counts as hung and is killed"
     )
-    parser.add_argument("--out", type=Path, default=Path("runs/benchmark-faults"))
-    parser.add_argument("--results-dir", type=Path, default=RESULTS, help="where faults_episodes.jsonl and faults.md go")
+    parser.add_argument("--out", type=arguments.output_folder, default=Path("runs/benchmark-faults"))
+    parser.add_argument("--results-dir", type=arguments.output_folder, default=RESULTS, help="where faults_episodes.jsonl and faults.md go")
     parser.add_argument("--report", action="store_true", help="run nothing; rebuild faults.md from the episodes recorded at this cap")
     parser.add_argument("--one", nargs=3, metavar=("FAULT", "TIER", "SEED"), help=argparse.SUPPRESS)  # one episode, in its own process
     args = parser.parse_args(argv)

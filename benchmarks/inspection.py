@@ -257,10 +257,12 @@ def main() -> None:
         default=FIRST_SEED,
         help=f"the scenes' first seed: {FIRST_SEED} the reported (held-out) scenes, {DEVELOPMENT_SEED} the development ones rules are chosen on",
     )
-    parser.add_argument("--results", type=Path, default=RESULTS / "inspection.md", help="the table written")
+    parser.add_argument("--results", type=arguments.output_file, default=RESULTS / "inspection.md", help="the table written")
     parser.add_argument("--tiers", nargs="+", default=list(MULTI_TIERS), choices=MULTI_TIERS)
     parser.add_argument("--methods", nargs="+", default=list(METHODS), choices=METHODS)
-    parser.add_argument("--scenes-file", type=Path, default=SCENES_FILE, help="JSONL of finished scenes (a rerun skips them)")
+    parser.add_argument(
+        "--scenes-file", type=arguments.output_file, default=SCENES_FILE, help="JSONL of finished scenes (a rerun skips them)"
+    )
     parser.add_argument("--report-only", action="store_true", help="run no scene: write inspection.md from the scenes file as it is")
     args = parser.parse_args()
     tiers, methods = tuple(t for t in MULTI_TIERS if t in args.tiers), tuple(args.methods)

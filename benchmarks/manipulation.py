@@ -301,7 +301,7 @@ def timing_table(timings: dict) -> list[str]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--trials", type=arguments.count, default=10, help="seeded scenes per tier / knot type")
-    parser.add_argument("--out", type=Path, default=RESULTS)
+    parser.add_argument("--out", type=arguments.output_file, default=RESULTS)
     args = parser.parse_args()
     config = load_config()
     timings = defaultdict(Timing)

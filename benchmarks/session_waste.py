@@ -38,6 +38,7 @@ from tqdm import tqdm
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from benchmarks import presets  # noqa: E402
+from config import arguments  # noqa: E402
 
 DILATIONS = ("cage_pinch_dilation", "partial_dilation")
 BORDER_PX = 3  # cable this close to the image's edge leaves the view
@@ -171,7 +172,7 @@ def main() -> None:
         nargs="+",
         help=f"only sessions of these systems (known: {', '.join(presets.names())}; {presets.OTHER}: records in no preset's folder)",
     )
-    parser.add_argument("--results", type=Path, help="also write the table here")
+    parser.add_argument("--results", type=arguments.output_file, help="also write the table here")
     args = parser.parse_args()
     folders = []
     for path in args.records:

@@ -50,8 +50,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--tier", default="D1")
     parser.add_argument("--first-seed", type=arguments.seed, default=0)
     parser.add_argument("--max-minutes", type=arguments.minutes, default=0.5, help="session clock cap of each session")
-    parser.add_argument("--out", default="runs/benchmark-soak")
-    parser.add_argument("--results", default=str(RESULTS / "soak.md"))
+    parser.add_argument("--out", type=arguments.output_folder, default="runs/benchmark-soak")
+    parser.add_argument("--results", type=arguments.output_file, default=str(RESULTS / "soak.md"))
     args = parser.parse_args(argv)
     from app.session import run_session
     from config import load_config
@@ -64,7 +64,7 @@ def main(argv: list[str] | None = None) -> int:
             "seed": args.first_seed + i,
             "max_minutes": args.max_minutes,
             "snapshots": "none",
-            "out_dir": args.out,
+            "out_dir": str(args.out),
         }
         summary = run_session(load_config(overrides={"session": session}), printer=lambda *_: None)
         results.append(summary.result)

@@ -291,7 +291,7 @@ def main(argv: list[str] | None = None) -> None:
         "--tracer", nargs="+", type=Path, default=[Path("perception/models/tracer.pt")], help="learned checkpoints to compare"
     )
     parser.add_argument("--flip-tta-below", type=float, help="also run each checkpoint with FlipAveraged at this sureness")
-    parser.add_argument("--out", type=Path, default=RESULT)
+    parser.add_argument("--out", type=arguments.output_file, default=RESULT)
     args = parser.parse_args(argv)
     from perception.learning.inference import load_tracer
 

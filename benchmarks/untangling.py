@@ -370,9 +370,15 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--workers", type=arguments.count, default=2, help="CPUs of the local Ray (one episode each)")
     parser.add_argument("--address", help="a running Ray cluster to run on instead (e.g. auto, or ray://HEAD:10001)")
     parser.add_argument("--max-minutes", type=arguments.minutes, default=15.0)
-    parser.add_argument("--out", default="runs/benchmark-untangling", help="session records go to OUT/<preset>/")
-    parser.add_argument("--results", help="the table (default: results/untangling.md, or untangling_<set>.md for another set)")
-    parser.add_argument("--episodes-file", help="default: results/untangling_episodes.jsonl, or untangling_<set>_episodes.jsonl")
+    parser.add_argument(
+        "--out", type=arguments.output_folder, default="runs/benchmark-untangling", help="session records go to OUT/<preset>/"
+    )
+    parser.add_argument(
+        "--results", type=arguments.output_file, help="the table (default: results/untangling.md, or untangling_<set>.md for another set)"
+    )
+    parser.add_argument(
+        "--episodes-file", type=arguments.output_file, help="default: results/untangling_episodes.jsonl, or untangling_<set>_episodes.jsonl"
+    )
     parser.add_argument("--no-carry-over", action="store_true", help="run every episode, even one a lower cap already ended on its own")
     parser.add_argument("--report", action="store_true", help="run nothing; tabulate every episode in --episodes-file at this cap")
     parser.add_argument(

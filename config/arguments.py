@@ -2,7 +2,9 @@
 
 The seed and minutes take the ranges of `session.seed` and `session.max_minutes`, so an option refuses
 what the config key would. Without them `--scenes 0` ran nothing and wrote an empty table over the
-committed one, and a negative seed failed only inside the first episode.
+committed one, and a negative seed failed only inside the first episode. Output paths are checked before
+the run too: a results file in a folder that does not exist failed only when the table was written, after
+the whole run.
 """
 
 from __future__ import annotations
@@ -10,6 +12,8 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import math
+import os
+from pathlib import Path
 
 from config.schema import SessionConfig
 
@@ -69,6 +73,29 @@ def positive(text: str) -> float:
     if not (math.isfinite(value) and value > 0):
         raise argparse.ArgumentTypeError(f"expected a finite number above 0, got {text!r}")
     return value
+
+
+def output_file(text: str) -> Path:
+    """A file a run writes (a table, rows appended as episodes end): its folder must exist and take writes now."""
+    path = Path(text)
+    if path.is_dir():
+        raise argparse.ArgumentTypeError(f"{text!r} is a folder; expected a file to write")
+    if not path.parent.is_dir():
+        raise argparse.ArgumentTypeError(f"{text!r}: the folder {str(path.parent)!r} does not exist")
+    if not os.access(path.parent, os.W_OK) or (path.exists() and not os.access(path, os.W_OK)):
+        raise argparse.ArgumentTypeError(f"{text!r} cannot be written")
+    return path
+
+
+def output_folder(text: str) -> Path:
+    """A folder a run writes into, made if missing: refused if it is a file or could not be made."""
+    path = Path(text)
+    if path.exists() and not path.is_dir():
+        raise argparse.ArgumentTypeError(f"{text!r} is a file; expected a folder")
+    existing = next(p for p in (path, *path.absolute().parents) if p.exists())
+    if not existing.is_dir() or not os.access(existing, os.W_OK | os.X_OK):
+        raise argparse.ArgumentTypeError(f"{text!r} cannot be written: {str(existing)!r} is not a folder that takes writes")
+    return path
 
 
 def _finite_minutes(text: str) -> float:

@@ -66,7 +66,7 @@ def generate(out: Path, images: int, seed: int, workers: int, shard_size: int, c
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--out", type=Path, required=True)
+    parser.add_argument("--out", type=arguments.output_folder, required=True)
     parser.add_argument("--images", type=arguments.count, default=30000)
     parser.add_argument("--seed", type=arguments.count_or_none, default=0)
     parser.add_argument("--workers", type=arguments.count, default=2)

@@ -18,6 +18,18 @@ def test_a_zero_scene_inspection_run_is_refused_and_its_table_left_alone(tmp_pat
     assert table.read_text() == "the committed table\n"
 
 
+def test_a_table_bound_for_a_missing_folder_is_refused_before_any_scene(tmp_path, monkeypatch, capsys):
+    """Before, the whole run went ahead and died writing the table at its end."""
+    from benchmarks import inspection
+
+    monkeypatch.setattr(inspection, "run", lambda *args: pytest.fail("a scene ran"))
+    table = tmp_path / "missing" / "inspection.md"
+    monkeypatch.setattr("sys.argv", ["inspection.py", "--scenes", "1", "--results", str(table), "--scenes-file", str(tmp_path / "s.jsonl")])
+    with pytest.raises(SystemExit) as exited:
+        inspection.main()
+    assert exited.value.code == 2 and "--results" in capsys.readouterr().err
+
+
 def test_a_missing_demonstration_is_named_before_any_trial(tmp_path, capsys):
     from benchmarks import knot_tying
 

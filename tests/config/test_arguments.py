@@ -37,3 +37,20 @@ def test_values_a_run_can_use_pass_through():
         2**31 - 1,
         6.0,
     )
+
+
+def test_an_output_file_needs_a_folder_that_exists_and_is_not_itself_a_folder(tmp_path):
+    assert arguments.output_file(str(tmp_path / "table.md")) == tmp_path / "table.md"
+    with pytest.raises(argparse.ArgumentTypeError, match="the folder .*missing.* does not exist"):
+        arguments.output_file(str(tmp_path / "missing" / "table.md"))
+    with pytest.raises(argparse.ArgumentTypeError, match="is a folder; expected a file to write"):
+        arguments.output_file(str(tmp_path))
+
+
+def test_an_output_folder_may_be_made_but_not_under_a_file(tmp_path):
+    assert arguments.output_folder(str(tmp_path / "new" / "runs")) == tmp_path / "new" / "runs"
+    (tmp_path / "notes.txt").write_text("x")
+    with pytest.raises(argparse.ArgumentTypeError, match="is a file; expected a folder"):
+        arguments.output_folder(str(tmp_path / "notes.txt"))
+    with pytest.raises(argparse.ArgumentTypeError, match="notes.txt.* is not a folder that takes writes"):
+        arguments.output_folder(str(tmp_path / "notes.txt" / "runs"))
