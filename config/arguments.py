@@ -50,7 +50,7 @@ def seed(text: str) -> int:
 def minutes(text: str) -> float:
     """A session's cap in minutes, in the range `session.max_minutes` takes."""
     lo, hi = _MINUTES
-    value = _finite_minutes(text)
+    value = _finite(text, "number of minutes")
     if not lo <= value <= hi:
         raise argparse.ArgumentTypeError(f"expected minutes in [{lo}, {hi}], got {text!r}")
     return value
@@ -58,7 +58,7 @@ def minutes(text: str) -> float:
 
 def wall_minutes(text: str) -> float:
     """A wall-clock limit in minutes: any finite time above 0."""
-    value = _finite_minutes(text)
+    value = _finite(text, "number of minutes")
     if value <= 0:
         raise argparse.ArgumentTypeError(f"expected minutes above 0, got {text!r}")
     return value
@@ -66,11 +66,8 @@ def wall_minutes(text: str) -> float:
 
 def positive(text: str) -> float:
     """A finite number above 0 (a learning rate, a length)."""
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not (math.isfinite(value) and value > 0):
+    value = _finite(text, "number")
+    if value <= 0:
         raise argparse.ArgumentTypeError(f"expected a finite number above 0, got {text!r}")
     return value
 
@@ -98,21 +95,22 @@ def output_folder(text: str) -> Path:
     return path
 
 
-def _finite_minutes(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number of minutes, got {text!r}") from None
+def _finite(text: str, what: str) -> float:
+    value = _parsed(text, float, what)
     if not math.isfinite(value):
-        raise argparse.ArgumentTypeError(f"expected a finite number of minutes, got {text!r}")
+        raise argparse.ArgumentTypeError(f"expected a finite {what}, got {text!r}")
     return value
 
 
 def _whole(text: str, least: int) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    value = _parsed(text, int, "whole number")
     if value < least:
         raise argparse.ArgumentTypeError(f"expected a whole number of at least {least}, got {text!r}")
     return value
+
+
+def _parsed(text: str, kind: type, what: str):
+    try:
+        return kind(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a {what}, got {text!r}") from None
