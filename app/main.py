@@ -106,10 +106,10 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_RECORD_FAILED
     except KeyboardInterrupt:  # before the session's record was open: nothing to finish
         return stops.exit_code or 130
-    concluded = "untangled" if config.session.tree in UNTANGLING_TREES else "tree succeeded"
+    untangling = config.session.tree in UNTANGLING_TREES
     print(
-        f"\nresult: {summary.result} | {concluded}: {summary.tree_succeeded} | ground truth unknotted: "
-        f"{summary.ground_truth_unknotted} | actions: {len(summary.actions)} | robot {summary.robot_seconds / 60:.1f} min "
+        f"\nresult: {summary.result} | {'untangled' if untangling else 'tree succeeded'}: {summary.tree_succeeded} | "
+        f"{_ground_truth(summary, untangling)} | actions: {len(summary.actions)} | robot {summary.robot_seconds / 60:.1f} min "
         f"| wall {summary.wall_seconds:.0f} s\nrecord: {summary.folder}"
     )
     if summary.result == RECORD_FAILED:
@@ -118,6 +118,15 @@ def main(argv: list[str] | None = None) -> int:
     if stops.exit_code is not None:
         return stops.exit_code
     return 0 if summary.tree_succeeded else 1
+
+
+def _ground_truth(summary, untangling: bool) -> str:
+    """What the simulator says is there: unknotted or not for an untangling tree, each cable's knot for the others."""
+    if summary.ground_truth_closures is None:
+        return "ground truth: none (a real cell)"
+    if untangling:
+        return f"ground truth unknotted: {summary.ground_truth_unknotted}"
+    return "ground truth knots: " + ", ".join(knot or "unnamed" for knot in summary.ground_truth_closures)
 
 
 if __name__ == "__main__":

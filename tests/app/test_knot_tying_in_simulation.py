@@ -109,7 +109,7 @@ def test_a_pick_and_place_is_planned_with_the_demonstrated_arm_lift_and_held_str
 
 
 @pytest.mark.slow
-def test_a_demonstration_recorded_in_simulation_ties_its_knot_when_replayed_on_another_cable(tmp_path):
+def test_a_demonstration_recorded_in_simulation_ties_its_knot_when_replayed_on_another_cable(tmp_path, capsys):
     from app.demonstrate import PRESET, record
     from manipulation.demonstration import load_demonstration
 
@@ -128,6 +128,7 @@ def test_a_demonstration_recorded_in_simulation_ties_its_knot_when_replayed_on_a
     summary = yaml.safe_load((folder / "summary.json").read_text())
     assert summary["result"] == "success" and summary["ground_truth_closures"][0] == "3_1"  # tied, by the simulator's ground truth
     assert summary["ground_truth_closures"][1] == "0_1" and len(summary["actions"]) == 4  # the distractor left as it lay
+    assert "tree succeeded: True | ground truth knots: 3_1, 0_1 |" in capsys.readouterr().out  # what was tied, not "unknotted"
 
 
 def test_the_tie_knot_preset_names_a_shipped_demonstration_that_loads():

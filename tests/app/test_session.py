@@ -18,6 +18,7 @@ def test_short_session_records_events_pictures_snapshots_and_summary(tmp_path, c
         assert key in summary
     assert code == (0 if summary["tree_succeeded"] else 1)
     assert summary["ground_truth_unknotted"] is False  # a C1 knot cannot be untied in 15 s
+    assert "| ground truth unknotted: False |" in printed
     (closure,) = summary["ground_truth_closures"]  # one cable, still knotted
     assert closure != "0_1"
     events = [json.loads(line) for line in (folder / "events.jsonl").read_text().splitlines()]
