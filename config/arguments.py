@@ -72,6 +72,14 @@ def positive(text: str) -> float:
     return value
 
 
+def non_negative(text: str) -> float:
+    """A finite number, 0 or more (a thickness)."""
+    value = _finite(text, "number")
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected a finite number, 0 or more, got {text!r}")
+    return value
+
+
 def output_file(text: str) -> Path:
     """A file a run writes (a table, rows appended as episodes end): its folder must exist and take writes now."""
     path = Path(text)

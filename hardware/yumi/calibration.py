@@ -35,6 +35,7 @@ import cv2
 import numpy as np
 import yaml
 
+from config import arguments
 from hardware.yumi.camera import CoordinateMapLens, DistortionLens, LensModel, RawFrame
 from hardware.yumi.errors import YumiUnavailable
 
@@ -71,6 +72,15 @@ class Board:
     square_m: float = 0.045
     marker_m: float = 0.034
     dictionary: str = "DICT_5X5_100"
+
+    def __post_init__(self):
+        """ValueError naming what no board can be; OpenCV would refuse it only with a SystemError."""
+        if len(self.squares) != 2 or min(self.squares) < 2:
+            raise ValueError(f"squares must be two whole numbers of at least 2 (columns, rows), got {self.squares}")
+        if not (math.isfinite(self.square_m) and self.square_m > 0):
+            raise ValueError(f"the square's side must be above 0, got {self.square_m} m")
+        if not (math.isfinite(self.marker_m) and 0 < self.marker_m < self.square_m):
+            raise ValueError(f"the marker's side must be above 0 and below the square's ({self.square_m} m), got {self.marker_m} m")
 
     def cv(self):
         if not hasattr(cv2.aruco, self.dictionary):
@@ -469,7 +479,7 @@ def load_touches(path: str | Path) -> list[tuple[int, tuple[float, float, float]
 # -- the capture folder ----------------------------------------------------------------------------
 def save_capture(folder: Path, frame: RawFrame, *, name: str = "table", serial: str = "", interface: str = "") -> None:
     folder.mkdir(parents=True, exist_ok=True)
-    cv2.imwrite(str(folder / f"{name}.png"), frame.image)
+    _write_png(folder / f"{name}.png", frame.image)
     if name != "table":
         return
     np.save(folder / "table-depth.npy", frame.depth_m)
@@ -489,9 +499,10 @@ def save_capture(folder: Path, frame: RawFrame, *, name: str = "table", serial: 
 def read_capture(folder: Path) -> tuple[RawFrame, dict]:
     from hardware.interfaces import CameraIntrinsics
 
-    image = cv2.imread(str(folder / "table.png"), cv2.IMREAD_GRAYSCALE)
+    table = folder / "table.png"
+    image = cv2.imread(str(table), cv2.IMREAD_GRAYSCALE) if table.is_file() else None
     if image is None:
-        raise CalibrationError(f"{folder / 'table.png'} is missing: run `capture` first")
+        raise CalibrationError(f"{table} is missing or not a picture: run `capture` first")
     depth_file = folder / "table-depth.npy"
     depth = np.load(depth_file) if depth_file.is_file() else None
     lens: LensModel | None = None
@@ -511,7 +522,25 @@ def read_capture(folder: Path) -> tuple[RawFrame, dict]:
 
 # -- the command line ------------------------------------------------------------------------------
 def _board_from(args) -> Board:
-    return Board((args.squares[0], args.squares[1]), args.square_mm / 1000.0, args.marker_mm / 1000.0, args.dictionary)
+    try:
+        return Board((args.squares[0], args.squares[1]), args.square_mm / 1000.0, args.marker_mm / 1000.0, args.dictionary)
+    except ValueError as error:
+        raise CalibrationError(f"board: {error}") from None
+
+
+def _board_image(board: Board, dpi: float) -> np.ndarray:
+    try:
+        return board.image(dpi / 0.0254)
+    except cv2.error:
+        raise CalibrationError(
+            f"at {dpi:g} dpi a square is {board.square_px(dpi / 0.0254)} px, too few to draw its marker: raise --dpi"
+        ) from None
+
+
+def _write_png(path: Path, image: np.ndarray) -> None:
+    """cv2.imwrite says only False where a picture could not be written; a user must hear it."""
+    if not cv2.imwrite(str(path), image):
+        raise CalibrationError(f"could not write {path}: does its folder exist, and can it be written?")
 
 
 def _open_camera(config_path: str | None):
@@ -535,14 +564,14 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     def board_options(p):
         p.add_argument("--squares", type=int, nargs=2, default=[8, 6], metavar=("COLUMNS", "ROWS"))
-        p.add_argument("--square-mm", type=float, default=45.0, help="the printed square's side, as measured")
-        p.add_argument("--marker-mm", type=float, default=34.0)
+        p.add_argument("--square-mm", type=arguments.positive, default=45.0, help="the printed square's side, as measured")
+        p.add_argument("--marker-mm", type=arguments.positive, default=34.0)
         p.add_argument("--dictionary", default="DICT_5X5_100")
 
     p_board = commands.add_parser("board", help="write the board to print, and a copy with corner IDs")
     board_options(p_board)
     p_board.add_argument("--out", type=Path, default=Path("board.png"))
-    p_board.add_argument("--dpi", type=float, default=300.0)
+    p_board.add_argument("--dpi", type=arguments.positive, default=300.0)
 
     p_capture = commands.add_parser("capture", help="one raw frame of the board from the configured camera")
     p_capture.add_argument("--config", help="the cell's config file (yumi.camera_* keys)")
@@ -553,7 +582,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     board_options(p_solve)
     p_solve.add_argument("--capture", type=Path, required=True)
     p_solve.add_argument("--touches", type=Path, help="YAML: version: 1, touches: [{corner: ID, robot_xyz_mm: [x, y, z]}, ...]")
-    p_solve.add_argument("--board-thickness-mm", type=float, default=0.0)
+    p_solve.add_argument("--board-thickness-mm", type=arguments.non_negative, default=0.0)
     p_solve.add_argument("--fit-lens", action="store_true", help="fit a lens from the view-*.png images (camera without its own)")
     p_solve.add_argument("--out", type=Path, required=True)
 
@@ -564,8 +593,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         if args.command == "board":
             board = _board_from(args)
-            image = board.image(args.dpi / 0.0254)
-            cv2.imwrite(str(args.out), image)
+            image = _board_image(board, args.dpi)
+            _write_png(args.out, image)
             annotated = cv2.cvtColor(image, cv2.COLOR_GRAY2BGR)
             scale = board.pixels_per_m(args.dpi / 0.0254)
             for i, (x, y, _) in enumerate(board.corners_m()):
@@ -579,7 +608,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                     2,
                 )
             ids_path = args.out.with_name(args.out.stem + "-corners" + args.out.suffix)
-            cv2.imwrite(str(ids_path), annotated)
+            _write_png(ids_path, annotated)
             square_mm = board.square_px(args.dpi / 0.0254) / args.dpi * 25.4
             print(
                 f"wrote {args.out} ({image.shape[1]} x {image.shape[0]} px, squares of {square_mm:.2f} mm at {args.dpi:.0f} dpi: "

@@ -9,6 +9,7 @@ from __future__ import annotations
 import dataclasses
 import importlib.util
 import math
+import re
 import subprocess
 import sys
 import types
@@ -472,6 +473,7 @@ BAD_FILES = {
     ),
     "one image size": (("camera.image_size_px", [1032]), "camera.image_size_px"),
     "a board without squares": (("board.squares", KeyError), "board"),
+    "a marker larger than its square": (("board.marker_m", 0.05), "board"),
     "text residuals": (("residuals", {"board_corners": "many"}), "residuals"),
 }
 
@@ -626,6 +628,29 @@ def test_the_command_line_prints_a_board_captures_solves_and_checks_the_file(ful
     out.write_text("version: 1\n")
     assert main(["check", str(out)]) == 2
     assert "format: expected" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    "options, message",
+    [
+        (["--squares", "0", "5"], "squares must be two whole numbers of at least 2"),
+        (["--square-mm", "30", "--marker-mm", "40"], "the marker's side must be above 0 and below the square's"),
+        (["--dpi", "1"], "at 1 dpi a square is 2 px, too few to draw its marker"),
+        (["--out", "{missing}/board.png"], "could not write .*missing/board.png"),
+    ],
+)
+def test_a_board_that_cannot_be_drawn_or_written_is_refused_by_name(tmp_path, capsys, options, message):
+    """Before, OpenCV's SystemError or assertion as a traceback, or 'wrote' for a file cv2.imwrite never wrote."""
+    options = [o.format(missing=tmp_path / "missing") for o in options]
+    out = [] if "--out" in options else ["--out", str(tmp_path / "board.png")]
+    assert main(["board", *options, *out]) == 2
+    assert re.search(message, capsys.readouterr().err)
+    assert not list(tmp_path.glob("*.png"))
+
+
+def test_a_capture_folder_without_its_picture_is_named(tmp_path, capsys):
+    assert main(["solve", "--capture", str(tmp_path / "nothing"), "--out", str(tmp_path / "cal.yaml")]) == 2
+    assert "nothing/table.png is missing or not a picture: run `capture` first" in capsys.readouterr().err
 
 
 def test_the_camera_keys_reach_the_camera_through_the_config_loader(tmp_path):
