@@ -5,7 +5,8 @@
         Recover Arms
         -> Look (Capture, Find Adapters, Detect Endpoints,
               Find Target Cable: From A Free End, else (No Free End's Cable At An Adapter?
-              -> Trace Ends Against Strands To The Adapter), Trace Target Cable)
+              -> Trace Ends Against Strands To The Adapter), else (No End's Cable At An Adapter?
+              -> Trace Back From The Adapter And Forward Again), Trace Target Cable)
         -> Take The Action Unless An Interrupted Try Finished It:
              (Robot Fault Interrupted This Action? -> Cable As Demonstrated After This Action?),
              else (Matches Demonstration Before Action? -> Map Action -> Place Where The First Try Aimed
@@ -15,7 +16,10 @@
 The cable to tie is the one whose trace from a free end reaches an adapter (distractor cables lie
 loose beside it), traced from that free end as the demonstration was. An end that runs into another
 strand is no free end to the detector, so where no free end's trace reaches an adapter, the ends
-against strands are traced instead (`Find Target Cable` tries one, then the other). Each action is found on the
+against strands are traced instead; where none of those does either (a move a fault broke off can lay
+the end along a strand, where the detector sees neither), the adapter's cable is traced back to where it
+stops and forward again from there, and the cable both ways agree on is the target (`Find Target Cable`
+tries each in turn). Each action is found on the
 new trace by where it lay relative to the crossings (`manipulation.demonstration_mapping`). Before
 each action the cable must show the crossings the demonstration saw at that point; where it does
 not, the replay stops at once (`postcondition/demonstration_diverged`, naming the action and what
@@ -56,7 +60,7 @@ from behaviours.trees.inspect import FindAdapters, InspectionJob, inspect_charge
 from behaviours.trees.subtrees import capture
 from config import AppConfig
 from manipulation.demonstration import DemonstrationError, load_demonstration
-from perception.inspection import free_ends, starts_behind_touching_ends
+from perception.inspection import agreeing_with_back_traces, ends_not_traced, free_ends, starts_behind_touching_ends
 
 TARGET_END = "/target_end"  # (x, y) of the free end of the cable that reaches an adapter: where its trace starts
 TARGET_ADAPTER = "/target_adapter"  # (x, y) of the adapter that cable reaches: where its trace ends
@@ -140,6 +144,14 @@ def look(name: str, suffix: str) -> py_trees.behaviour.Behaviour:
                         children=[
                             NoCandidateAtAnAdapter(f"No Free End's Cable At An Adapter{suffix}?"),
                             FindTargetCableFromEndAgainstStrand(f"Trace Ends Against Strands To The Adapter{suffix}"),
+                        ],
+                    ),
+                    Sequence(
+                        f"Target Cable Traced Back From Its Adapter{suffix}",
+                        memory=True,
+                        children=[
+                            NoCandidateAtAnAdapter(f"No End's Cable At An Adapter{suffix}?"),
+                            FindTargetCableFromItsAdapter(f"Trace Back From The Adapter And Forward Again{suffix}"),
                         ],
                     ),
                 ],
@@ -237,6 +249,38 @@ class FindTargetCableFromEndAgainstStrand(FindTargetCable):
     def starts(self, observation, ends, adapters) -> tuple:
         touching = self.services.perception.touching_ends(observation)
         return free_ends(starts_behind_touching_ends(touching, ends), adapters)
+
+
+class FindTargetCableFromItsAdapter(FindTargetCable):
+    """Each adapter's cable traced back to where it stops, then forward from there: the cable whose forward trace comes to the
+    adapter it was traced back from. Where a move the robot's fault broke off laid the free end along a strand, the end is
+    neither free nor a junction the detector sees, and only the two ways agreeing (as inspection settles a cable) name it."""
+
+    starts_from = "where a back trace from an adapter stopped"
+
+    def work(self, inputs, cancel: threading.Event):
+        observation, ends, adapters = inputs
+        perception = self.services.perception
+        backs = timed_compute(
+            self.services,
+            "estimate",
+            lambda: tuple(perception.trace_back(observation, ends, adapters, range(len(adapters)), ())),
+            trace_steps=lambda traced: sum(b.steps for b in traced),
+        )
+        forwards = inspect_charged(self.services, observation, ends_not_traced(backs), adapters)
+        return agreeing_with_back_traces((), backs, forwards), adapters, backs
+
+    def finish(self, traced) -> Status:
+        agreeing, adapters, backs = traced
+        for back in backs:
+            self.services.record.event(
+                "target_back_trace",
+                adapter_index=back.adapter_index,
+                end_px=[float(v) for v in back.trace_px[-1]],
+                trace_points=len(back.trace_px),
+                forward_agrees=any(r.adapter_index == back.adapter_index for r in agreeing),
+            )
+        return super().finish((agreeing, adapters))
 
 
 class TraceTargetCable(JobBehaviour):

@@ -18,7 +18,7 @@ from behaviours.trees import TREE_FACTORIES, create_tree
 from config import load_config
 from manipulation.demonstration import Demonstration, DemonstrationAction, DemonstrationError, TracePosition, save_demonstration
 from perception.endpoints.tees import TouchingEnd
-from perception.inspection import InspectionEnd, InspectionResult
+from perception.inspection import BackTrace, InspectionEnd, InspectionResult
 
 ADAPTER = (600.0, 300.0)
 TARGET_END = (100.0, 300.0)
@@ -217,9 +217,10 @@ def test_no_cable_at_the_adapter_from_any_end_leaves_the_target_unknown_and_move
     assert status == Status.FAILURE and services.manipulation.calls == []
     failure = board.get(keys.FAILURE)
     assert (failure.kind, failure.code) == (FailureKind.PERCEPTION, "no_target_cable")
-    assert "0 of 0 traces from an end against a strand reached an adapter" in failure.message
+    assert "0 of 0 traces from where a back trace from an adapter stopped reached an adapter" in failure.message
     tried = [fields["message"] for kind, fields in services.record.events if kind == "failure"]
     assert any("0 of 3 traces from a free end reached an adapter" in m for m in tried)
+    assert any("0 of 0 traces from an end against a strand reached an adapter" in m for m in tried)
 
 
 def test_two_free_ends_at_the_adapter_leave_the_target_unknown_without_tracing_ends_against_strands(make_services, tmp_path):
@@ -243,6 +244,40 @@ def test_an_end_against_a_strand_whose_cable_reaches_the_adapter_is_the_target_w
     assert status == Status.SUCCESS
     assert scripted.inspected[1] == ([behind], [ADAPTER])
     assert board.get("/target_end") == behind
+
+
+def _back_trace_to(end_px) -> BackTrace:
+    return BackTrace(
+        0, np.array([ADAPTER, (350.0, 300.0), end_px]), None, never_left_adapter=False, came_back=False, steps=20, elapsed_s=0.1
+    )
+
+
+@pytest.mark.parametrize("forward_reaches", [True, False])
+def test_a_cable_no_end_leads_to_is_the_target_where_its_back_trace_and_the_trace_forward_from_where_that_stopped_agree(
+    make_services, tmp_path, forward_reaches
+):
+    """A slipped move can lay the free end along a strand, where it is neither free nor a junction the detector sees."""
+    laid_along = (400.0, 320.0)
+    scripted = perception([0, 1, 2, 3], reaching=())
+    scripted.back_traces = [(_back_trace_to(laid_along),)]
+    forward = InspectionResult(
+        laid_along,
+        0 if forward_reaches else None,
+        InspectionEnd.ADAPTER if forward_reaches else InspectionEnd.LOST,
+        np.array([laid_along, ADAPTER]),
+        20,
+        0.1,
+    )
+    scripted.inspections = [inspections(reaching=())[0], (forward,)]
+    services = make_services(scripted)
+    status, board = run(services, tmp_path)
+    back_events = [fields for kind, fields in services.record.events if kind == "target_back_trace"]
+    assert back_events[0]["end_px"] == list(laid_along) and back_events[0]["forward_agrees"] is forward_reaches
+    assert scripted.inspected[1] == ([0], [], "back") and scripted.inspected[2] == ([laid_along], [ADAPTER])
+    if forward_reaches:
+        assert status == Status.SUCCESS and board.get("/target_end") == laid_along
+    else:
+        assert status == Status.FAILURE and board.get(keys.FAILURE).code == "no_target_cable" and services.manipulation.calls == []
 
 
 @pytest.mark.parametrize("reason", ["timeout", "command_failed", "grasp_slipped", "grasp_missed", "protective_stop"])

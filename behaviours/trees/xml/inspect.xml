@@ -107,6 +107,7 @@
     </Decorator>
     <Action ID="FindTargetCable" />
     <Action ID="FindTargetCableFromEndAgainstStrand" />
+    <Action ID="FindTargetCableFromItsAdapter" />
     <Condition ID="NoCandidateAtAnAdapter" />
     <Action ID="TraceTargetCable" />
     <Condition ID="RobotFaultInterruptedAction" />

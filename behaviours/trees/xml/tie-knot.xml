@@ -20,6 +20,10 @@
                     <NoCandidateAtAnAdapter name="No Free End's Cable At An Adapter?"/>
                     <FindTargetCableFromEndAgainstStrand name="Trace Ends Against Strands To The Adapter"/>
                   </Sequence>
+                  <Sequence name="Target Cable Traced Back From Its Adapter">
+                    <NoCandidateAtAnAdapter name="No End's Cable At An Adapter?"/>
+                    <FindTargetCableFromItsAdapter name="Trace Back From The Adapter And Forward Again"/>
+                  </Sequence>
                 </Fallback>
                 <TraceTargetCable name="Trace Target Cable"/>
               </Sequence>
@@ -50,6 +54,10 @@
             <Sequence name="Target Cable From An End Against A Strand After The Last Action">
               <NoCandidateAtAnAdapter name="No Free End's Cable At An Adapter After The Last Action?"/>
               <FindTargetCableFromEndAgainstStrand name="Trace Ends Against Strands To The Adapter After The Last Action"/>
+            </Sequence>
+            <Sequence name="Target Cable Traced Back From Its Adapter After The Last Action">
+              <NoCandidateAtAnAdapter name="No End's Cable At An Adapter After The Last Action?"/>
+              <FindTargetCableFromItsAdapter name="Trace Back From The Adapter And Forward Again After The Last Action"/>
             </Sequence>
           </Fallback>
           <TraceTargetCable name="Trace Target Cable After The Last Action"/>
@@ -133,6 +141,7 @@
     </Decorator>
     <Action ID="FindTargetCable" />
     <Action ID="FindTargetCableFromEndAgainstStrand" />
+    <Action ID="FindTargetCableFromItsAdapter" />
     <Condition ID="NoCandidateAtAnAdapter" />
     <Action ID="TraceTargetCable" />
     <Condition ID="RobotFaultInterruptedAction" />
