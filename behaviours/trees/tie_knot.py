@@ -138,27 +138,26 @@ def look(name: str, suffix: str) -> py_trees.behaviour.Behaviour:
                 memory=True,
                 children=[
                     FindTargetCable(f"Target Cable From A Free End{suffix}"),
-                    Sequence(
+                    _unless_found(
                         f"Target Cable From An End Against A Strand{suffix}",
-                        memory=True,
-                        children=[
-                            NoCandidateAtAnAdapter(f"No Free End's Cable At An Adapter{suffix}?"),
-                            FindTargetCableFromEndAgainstStrand(f"Trace Ends Against Strands To The Adapter{suffix}"),
-                        ],
+                        f"No Free End's Cable At An Adapter{suffix}?",
+                        FindTargetCableFromEndAgainstStrand(f"Trace Ends Against Strands To The Adapter{suffix}"),
                     ),
-                    Sequence(
+                    _unless_found(
                         f"Target Cable Traced Back From Its Adapter{suffix}",
-                        memory=True,
-                        children=[
-                            NoCandidateAtAnAdapter(f"No End's Cable At An Adapter{suffix}?"),
-                            FindTargetCableFromItsAdapter(f"Trace Back From The Adapter And Forward Again{suffix}"),
-                        ],
+                        f"No End's Cable At An Adapter{suffix}?",
+                        FindTargetCableFromItsAdapter(f"Trace Back From The Adapter And Forward Again{suffix}"),
                     ),
                 ],
             ),
             TraceTargetCable(f"Trace Target Cable{suffix}"),
         ],
     )
+
+
+def _unless_found(name: str, condition: str, search: py_trees.behaviour.Behaviour) -> Sequence:
+    """A search for the target that runs only where the searches before it found no cable at an adapter."""
+    return Sequence(name, memory=True, children=[NoCandidateAtAnAdapter(condition), search])
 
 
 class ReplayDemonstration(Repeat):
