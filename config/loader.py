@@ -94,7 +94,7 @@ def _build(cls, data: Mapping, sources: dict, prefix: str):
     return cls(**values)
 
 
-_KIND_NAMES = {int: "a whole number", float: "a number", str: "a string", bool: "true or false"}
+KIND_NAMES = {int: "an integer", float: "a number", str: "a string", bool: "true or false"}  # a type as an error message says it
 
 
 def _check(value: Any, kind, rules: Mapping, source: str, path: str):
@@ -110,7 +110,7 @@ def _check(value: Any, kind, rules: Mapping, source: str, path: str):
     if kind is float and isinstance(value, int) and not isinstance(value, bool):
         value = float(value)
     if type(value) is not kind:
-        raise ConfigError(source, path, _KIND_NAMES.get(kind, kind.__name__), value)
+        raise ConfigError(source, path, KIND_NAMES.get(kind, kind.__name__), value)
     if kind is float and not math.isfinite(value):  # YAML's .nan and .inf, or `--max-minutes nan`: no setting means either
         raise ConfigError(source, path, "a finite number", value)
     if rules.get("choices") and value not in rules["choices"]:

@@ -100,6 +100,7 @@ from behaviours.trees.tie_knot import (
     TraceTargetCable,
 )
 from config import AppConfig
+from config.loader import KIND_NAMES
 from perception.topology import KNOT_RULES
 from perception.tracing.result import TraceEnd
 
@@ -225,7 +226,6 @@ NODE_TYPES: dict[str, NodeType] = {**BT_CPP_NODES, **OUR_NODES}
 
 CONFIG_REFERENCE = re.compile(r"\{([A-Za-z_]\w*(?:\.[A-Za-z_]\w*)+)\}")
 SUBTREE_ATTRIBUTES = ("ID", "name", "_autoremap")  # _autoremap (Groot2 writes it) changes nothing: no node has ports
-_KIND_NAMES = {bool: "true or false", int: "an integer", float: "a number", str: "a string"}
 _MODEL_TYPES = {bool: "bool", int: "int", float: "double", str: "std::string"}
 
 
@@ -373,7 +373,7 @@ class _Reader:
             if key in element.attrib:
                 values[key] = self.value(element, key, attribute)
             elif attribute.required:
-                raise self.error(element, f"missing required attribute {key!r} ({_KIND_NAMES[attribute.kind]})")
+                raise self.error(element, f"missing required attribute {key!r} ({KIND_NAMES[attribute.kind]})")
         return values
 
     def value(self, element: ET.Element, key: str, attribute: Attribute):
@@ -386,7 +386,7 @@ class _Reader:
         else:
             value = _literal(text, attribute.kind)
             if value is None:
-                raise self.error(element, f"attribute {key}={text!r} is not {_KIND_NAMES[attribute.kind]}")
+                raise self.error(element, f"attribute {key}={text!r} is not {KIND_NAMES[attribute.kind]}")
         if attribute.choices and value not in attribute.choices:
             raise self.error(element, f"attribute {key}={text!r} is not one of {', '.join(attribute.choices)}")
         if attribute.minimum is not None and value < attribute.minimum:
@@ -403,7 +403,7 @@ class _Reader:
         if attribute.kind is float and isinstance(value, int) and not isinstance(value, bool):
             return float(value)
         if not fits:
-            raise self.error(element, f"attribute {key}='{{{dotted}}}': config value {value!r} is not {_KIND_NAMES[attribute.kind]}")
+            raise self.error(element, f"attribute {key}='{{{dotted}}}': config value {value!r} is not {KIND_NAMES[attribute.kind]}")
         return value
 
 

@@ -32,7 +32,7 @@ def test_user_file_overrides_only_what_it_names(tmp_path):
     [
         ("cable:\n  lenght_m: 2\n", "cable.lenght_m", "known key"),
         ("cable:\n  length_m: 20\n", "cable.length_m", "[0.2, 6.0]"),
-        ("cable:\n  segments: 10.5\n", "cable.segments", "expected a whole number, got 10.5"),
+        ("cable:\n  segments: 10.5\n", "cable.segments", "expected an integer, got 10.5"),
         ("session:\n  tree: 3\n", "session.tree", "expected a string, got 3"),
         ("appearance:\n  texture: plaid\n", "appearance.texture", "smooth"),
         ("robot:\n  left_base_m: [1]\n", "robot.left_base_m", "2 numbers"),
