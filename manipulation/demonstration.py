@@ -22,6 +22,8 @@ from typing import Any
 
 import yaml
 
+from config.loader import KIND_NAMES
+
 FORMAT = "handloom-demonstration/2"
 READABLE_FORMATS = ("handloom-demonstration/1", FORMAT)
 ARMS = ("left", "right")
@@ -30,7 +32,7 @@ MAX_ARC_M = 10.0  # longer than any cable this robot handles
 MAX_DISPLACEMENT_M = 2.0  # beyond both arms' reach
 LIFT_RANGE_M = (0.01, 0.4)  # the robot's lift heights (config robot.lift_height_m)
 MAX_CROSSINGS = 100
-_KIND_NAMES = {int: "an integer", float: "a number", str: "a string", dict: "a mapping", list: "a list"}
+_KIND_NAMES = {**KIND_NAMES, dict: "a mapping", list: "a list"}
 
 
 class DemonstrationError(ValueError):
