@@ -26,6 +26,7 @@ from behaviours.services import COMPUTE_CALLS  # noqa: E402
 from benchmarks import presets  # noqa: E402
 from benchmarks.untangling import this_machine  # noqa: E402
 from config import arguments  # noqa: E402
+from hardware.sim.scenes.tiers import TIERS  # noqa: E402
 
 RESULTS = Path(__file__).resolve().parent / "results"
 
@@ -87,7 +88,7 @@ def report(wall: dict[str, float], cpu: dict[str, float], events: list[dict], lo
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--tiers", nargs="+", default=["D1", "D2", "D3"])
+    parser.add_argument("--tiers", nargs="+", choices=TIERS, default=["D1", "D2", "D3"])
     parser.add_argument("--seeds", nargs="+", type=arguments.seed, default=[2000, 2001])
     parser.add_argument("--max-minutes", type=arguments.minutes, default=4.0, help="session clock cap of each measured session")
     parser.add_argument("--out", type=arguments.output_folder, default="runs/benchmark-compute-costs")

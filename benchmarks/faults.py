@@ -35,6 +35,7 @@ from benchmarks.report import paired_counts, rate_with_interval  # noqa: E402
 from benchmarks.sweep import JobError, run_sweep  # noqa: E402
 from benchmarks.untangling import run_episode, this_machine  # noqa: E402
 from config import arguments  # noqa: E402
+from hardware.sim.scenes.tiers import TIERS  # noqa: E402
 
 RESULTS = Path(__file__).resolve().parent / "results"
 FAULT_PRESETS = presets.PRESETS / "faults"
@@ -206,7 +207,7 @@ def how_it_ran(episodes: list[FaultEpisode], command: str) -> str:
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--tiers", nargs="+", default=["D1", "D2"])
+    parser.add_argument("--tiers", nargs="+", choices=TIERS, default=["D1", "D2"])
     parser.add_argument("--seeds", type=arguments.seed, nargs="+", help="the scenes' seeds (the untangling benchmark's start at 2000)")
     parser.add_argument("--faults", nargs="+", choices=[FAULT_FREE, *fault_types()], default=[FAULT_FREE, *fault_types()])
     parser.add_argument("--workers", type=arguments.count, default=2, help="CPUs of the local Ray (one episode each)")

@@ -137,6 +137,9 @@ def main() -> None:
     parser.add_argument("--seeds", type=arguments.count, default=5)
     parser.add_argument("--tiers", default=",".join(TIERS))
     args = parser.parse_args()
+    unknown = sorted(set(args.tiers.split(",")) - set(TIERS))
+    if unknown:
+        parser.error(f"--tiers: unknown tier(s) {', '.join(unknown)}; known: {', '.join(TIERS)}")
     config = load_config()
     workspace = Workspace.from_config(config)
     all_stats, shown = {}, {}

@@ -47,6 +47,7 @@ from benchmarks import presets, report  # noqa: E402
 from benchmarks.sweep import JobError, run_sweep  # noqa: E402
 from config import arguments  # noqa: E402
 from config.numerics import numpy_simd  # noqa: E402
+from hardware.sim.scenes.tiers import TIERS  # noqa: E402
 
 RESULTS = Path(__file__).resolve().parent / "results"
 SEED_SETS = Path(__file__).resolve().parent / "seed_sets.yaml"
@@ -350,7 +351,7 @@ def _load(path: Path) -> list[Episode]:
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--set", default="development", help="the seed set of seed_sets.yaml: development or test")
-    parser.add_argument("--tiers", nargs="+", default=["D1", "D2", "D3"])
+    parser.add_argument("--tiers", nargs="+", choices=TIERS, default=["D1", "D2", "D3"])
     parser.add_argument("--episodes", type=arguments.count, help="the first N seeds of the set (default: all of it)")
     parser.add_argument(
         "--seeds",

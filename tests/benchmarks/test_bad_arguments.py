@@ -38,3 +38,16 @@ def test_a_missing_demonstration_is_named_before_any_trial(tmp_path, capsys):
         knot_tying.main(["--demonstrations", str(missing), "--tiers", "B1", "--seeds", "1", "--results-dir", str(tmp_path / "results")])
     assert exited.value.code == 2 and str(missing) in capsys.readouterr().err
     assert not (tmp_path / "results").exists()
+
+
+@pytest.mark.parametrize("module", ["faults", "untangling"])
+def test_an_unknown_tier_is_refused_before_any_episode_and_no_table_is_written(tmp_path, capsys, module):
+    """Before, every episode of an unknown tier failed as an error, and faults.py wrote a table of them."""
+    import importlib
+
+    benchmark = importlib.import_module(f"benchmarks.{module}")
+    results = ["--results-dir", str(tmp_path)] if module == "faults" else ["--results", str(tmp_path / "u.md")]
+    with pytest.raises(SystemExit) as exited:
+        benchmark.main(["--tiers", "Q1", "--out", str(tmp_path / "runs"), *results])
+    assert exited.value.code == 2 and "invalid choice: 'Q1'" in capsys.readouterr().err
+    assert not list(tmp_path.iterdir())

@@ -8,7 +8,9 @@ from benchmarks import untangling
 
 
 @pytest.mark.slow
-def test_a_two_worker_sweep_records_each_episode_and_a_failing_one_as_an_error(tmp_path, capsys):
+def test_a_two_worker_sweep_records_each_episode_and_a_failing_one_as_an_error(tmp_path, capsys, monkeypatch):
+    # The command line refuses an unknown tier; widened here in this process only, it reaches a worker, whose scene library raises.
+    monkeypatch.setattr(untangling, "TIERS", (*untangling.TIERS, "Z9"))
     episodes_file, results = tmp_path / "episodes.jsonl", tmp_path / "untangling.md"
     argv = ["--tiers", "D1", "Z9", "--seeds", "2000", "--presets", "untangle", "--max-minutes", "0.05", "--workers", "2"]
     argv += ["--out", str(tmp_path / "runs"), "--episodes-file", str(episodes_file), "--results", str(results)]
