@@ -33,11 +33,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from benchmarks.tracing import FIRST_SEED, MULTI_TIERS, Case, scene_cases  # noqa: E402
 from benchmarks.untangling import this_machine  # noqa: E402
-from config import (  # noqa: E402
-    AppConfig,
-    arguments,  # noqa: E402
-    load_config,
-)
+from config import AppConfig, arguments, load_config  # noqa: E402
 from hardware.sim.scenes import SceneRejected  # noqa: E402
 from perception.endpoints import detect_endpoints, detect_touching_ends  # noqa: E402
 from perception.inspection import (  # noqa: E402

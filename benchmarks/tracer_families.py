@@ -40,10 +40,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from benchmarks.photo_cables import photo_scene  # noqa: E402
 from benchmarks.tracing import FIRST_SEED, MULTI_TIERS, SINGLE_TIERS, TOLERANCE_MARGIN_PX, collect  # noqa: E402
-from config import (
-    arguments,  # noqa: E402
-    load_config,  # noqa: E402
-)
+from config import arguments, load_config  # noqa: E402
 from perception.learning.appearance import AppearanceSpec  # noqa: E402
 from perception.learning.curves import CurveSpec  # noqa: E402
 from perception.learning.synth import RANDOMISED, SynthSpec, synth_image  # noqa: E402

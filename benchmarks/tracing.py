@@ -33,11 +33,7 @@ from tqdm import tqdm
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from config import (  # noqa: E402
-    AppConfig,
-    arguments,  # noqa: E402
-    load_config,
-)
+from config import AppConfig, arguments, load_config  # noqa: E402
 from hardware.sim.camera import SimCamera  # noqa: E402
 from hardware.sim.ground_truth import ground_truth  # noqa: E402
 from hardware.sim.scenes import VARIATIONS, SceneRejected, apply_variation, generate_valid_world  # noqa: E402
