@@ -318,6 +318,17 @@ class CableManipulation:
 
         return carry_moved_aside(mapped, away_m * self.backend.workspace.px_per_m)
 
+    def put_back_where_it_began(self, state, first_state, *, end: str, arc_m: float, lift_m: float):
+        """A point of the cable carried back to where it lay on `first_state`'s trace, in this camera's scale; a trace too short for it is a precondition failure."""
+        from manipulation.demonstration_mapping import put_back_where_it_began
+
+        try:
+            return put_back_where_it_began(
+                state.trace.points, first_state.trace.points, px_per_m=self.backend.workspace.px_per_m, end=end, arc_m=arc_m, lift_m=lift_m
+            )
+        except ValueError as error:
+            raise JobFailed(FailureKind.PRECONDITION, "action_not_on_trace", str(error)) from None
+
     def _pick_and_place_plan(self, observation: Observation, state, mapped):
         from manipulation import plan_pick_and_place
 

@@ -55,36 +55,52 @@ def report_failure(behaviour, blackboard, record, kind: FailureKind, code: str, 
     behaviour.feedback_message = str(reason)
 
 
-class RetryAfterRobotFault(py_trees.decorators.Decorator):
-    """One step of a job that the robot's faults may interrupt: after an execution failure the step runs again from
-    its start (its own look), as often as it takes; any other failure ends it at once.
+class RetryOnFailure(py_trees.decorators.Decorator):
+    """Its child again from its start after a failure `retries()` accepts, as often as it takes (the session's time
+    limit, above, ends one that never gets past); any other failure ends it. The tries so far go to `tries_key`."""
 
-    A missed or slipped grasp, a command that timed out or failed, a protective stop: the cell's
-    transient faults, which a fresh look and the same step usually get past, so none of them ends a
-    session; the session's time limit, above, ends one that never gets past. A failure of
-    perception, planning or a postcondition would recur on the same cable, and a stopped controller
-    needs a person (`SESSION_ENDING_CODES`).
-    """
+    tries_key: str
+    again_from: str  # where the child is taken again from, for the feedback
 
     def __init__(self, name: str, child: py_trees.behaviour.Behaviour):
         super().__init__(name=name, child=child)
         self.blackboard = self.attach_blackboard_client(name=name)
         self.blackboard.register_key(keys.FAILURE, access=Access.READ)
-        self.blackboard.register_key(keys.ROBOT_FAULT_RETRIES, access=Access.WRITE)
+        self.blackboard.register_key(self.tries_key, access=Access.WRITE)
         self.tries = 0
 
     def initialise(self) -> None:
         self.tries = 0
-        self.blackboard.set(keys.ROBOT_FAULT_RETRIES, 0)
+        self.blackboard.set(self.tries_key, 0)
 
     def update(self) -> Status:
         if self.decorated.status != Status.FAILURE:
             return self.decorated.status
         failure = self.blackboard.get(keys.FAILURE) if self.blackboard.exists(keys.FAILURE) else None
-        if failure is None or failure.kind is not FailureKind.EXECUTION or failure.ends_session:
-            self.feedback_message = f"not retried: {failure or 'no reason recorded'}"
+        if failure is None or not self.retries(failure):
+            self.feedback_message = f"not taken again: {failure or 'no reason recorded'}"
             return Status.FAILURE
         self.tries += 1
-        self.blackboard.set(keys.ROBOT_FAULT_RETRIES, self.tries)
-        self.feedback_message = f"try {self.tries} ended {failure.code}; trying again from a new look"
+        self.blackboard.set(self.tries_key, self.tries)
+        self.feedback_message = f"try {self.tries} ended {failure.code}; taken again from {self.again_from}"
         return Status.RUNNING
+
+    def retries(self, failure: FailureReason) -> bool:
+        raise NotImplementedError
+
+
+class RetryAfterRobotFault(RetryOnFailure):
+    """One step of a job that the robot's faults may interrupt: after an execution failure the step runs again from
+    its start (its own look); any other failure ends it at once.
+
+    A missed or slipped grasp, a command that timed out or failed, a protective stop: the cell's
+    transient faults, which a fresh look and the same step usually get past, so none of them ends a
+    session. A failure of perception, planning or a postcondition would recur on the same cable, and
+    a stopped controller needs a person (`SESSION_ENDING_CODES`).
+    """
+
+    tries_key = keys.ROBOT_FAULT_RETRIES
+    again_from = "a new look"
+
+    def retries(self, failure: FailureReason) -> bool:
+        return failure.kind is FailureKind.EXECUTION and not failure.ends_session

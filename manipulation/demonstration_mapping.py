@@ -24,7 +24,7 @@ class MappedAction:
     pick_px: tuple[float, float]
     place_px: tuple[float, float]
     pick_arc_m: float
-    arm: str
+    arm: str | None  # None: the arm nearer the pick and the place
     lift_m: float
     hold_px: tuple[float, float] | None = None  # where the other arm picks up the strand it holds during the carry
     hold_lift_m: float | None = None
@@ -139,6 +139,40 @@ def _arc_on(arc: np.ndarray, visits_px: np.ndarray, position: TracePosition, px_
     if arc_px > arc[-1]:
         raise ValueError(f"the {what} lies {position.arc_m:.3f} m along the cable, but the trace is {arc[-1] / px_per_m:.3f} m long")
     return float(arc_px)
+
+
+CABLE_ENDS = ("free", "adapter")  # a target's trace runs from its free end to its adapter
+
+
+def put_back_where_it_began(trace_px, first_trace_px, *, px_per_m: float, end: str, arc_m: float, lift_m: float) -> MappedAction:
+    """The point `arc_m` from `end` of this trace, picked and carried back to where the same point lay on `first_trace_px`
+    (the trace the replay began on), `lift_m` up.
+
+    A pass under that pulls its loop out leaves the cable bent back on itself and its adapter
+    dragged along, and the demonstration's first action, placed in a frame along the cable, then
+    folds the end over its own strand. The adapter's end, then the free end, put back where they
+    began lay the cable out as the scene did, the state the demonstration starts from; and those
+    places were in view and in reach.
+    """
+    if end not in CABLE_ENDS:
+        raise ValueError(f"end must be one of {CABLE_ENDS}, got {end!r}")
+    if not (px_per_m > 0 and arc_m >= 0):
+        raise ValueError(f"px_per_m must be positive and arc_m not negative, got {px_per_m} and {arc_m}")
+    points = []
+    for name, xy in (("the trace", trace_px), ("the first trace", first_trace_px)):
+        trace = as_trace(xy)
+        arc = arc_lengths_px(trace)
+        if arc[-1] <= arc_m * px_per_m:
+            raise ValueError(f"{name} is {arc[-1] / px_per_m:.3f} m long, too short for a point {arc_m} m from its {end} end")
+        points.append(point_at_arc(trace, arc, arc_m * px_per_m if end == "free" else arc[-1] - arc_m * px_per_m))
+    pick, place = points
+    return MappedAction(
+        pick_px=(float(pick[0]), float(pick[1])),
+        place_px=(float(place[0]), float(place[1])),
+        pick_arc_m=float(arc_m),
+        arm=None,
+        lift_m=float(lift_m),
+    )
 
 
 def crossing_arcs_px(trace_px, crossing_positions) -> np.ndarray:

@@ -88,19 +88,24 @@ from behaviours.trees.tie_knot import (
     FindTargetCable,
     FindTargetCableFromEndAgainstStrand,
     FindTargetCableFromItsAdapter,
+    FirstReplay,
     MapAction,
     MatchesDemonstration,
     NoCandidateAtAnAdapter,
     PickAndPlace,
     PlaceWhereTheFirstTryAimed,
+    PutBackWhereItBegan,
+    RememberTheCableAsTheReplayBegan,
     ReplayDemonstration,
     RobotFaultInterruptedAction,
     ShowsCrossingsAfterAction,
     ShowsDemonstratedKnot,
+    StartOverWhereTheLoopWasPulledOut,
     TraceTargetCable,
 )
 from config import AppConfig
 from config.loader import KIND_NAMES
+from manipulation.demonstration_mapping import CABLE_ENDS
 from perception.topology import KNOT_RULES
 from perception.tracing.result import TraceEnd
 
@@ -198,6 +203,13 @@ OUR_NODES: dict[str, NodeType] = {
     "EveryTraceAtAnAdapter": NodeType(EveryTraceAtAnAdapter, "Condition"),
     "EachAdapterReachedOnce": NodeType(EachAdapterReachedOnce, "Condition"),
     "ReportIncomplete": NodeType(ReportIncomplete, "Action"),
+    "StartOverWhereTheLoopWasPulledOut": NodeType(StartOverWhereTheLoopWasPulledOut, "Decorator"),
+    "FirstReplay": NodeType(FirstReplay, "Condition"),
+    "PutBackWhereItBegan": NodeType(
+        PutBackWhereItBegan,
+        "Action",
+        {"end": Attribute(str, choices=CABLE_ENDS), "arc_m": Attribute(float, minimum=0.0), "lift_m": Attribute(float, minimum=0.0)},
+    ),
     "ReplayDemonstration": NodeType(ReplayDemonstration, "Decorator", {"demonstration": Attribute(str)}),
     "FindTargetCable": NodeType(FindTargetCable, "Action"),
     "FindTargetCableFromEndAgainstStrand": NodeType(FindTargetCableFromEndAgainstStrand, "Action"),
@@ -208,6 +220,7 @@ OUR_NODES: dict[str, NodeType] = {
     "ShowsCrossingsAfterAction": NodeType(ShowsCrossingsAfterAction, "Condition"),
     "MatchesDemonstration": NodeType(MatchesDemonstration, "Condition"),
     "ShowsDemonstratedKnot": NodeType(ShowsDemonstratedKnot, "Condition"),
+    "RememberTheCableAsTheReplayBegan": NodeType(RememberTheCableAsTheReplayBegan, "Action"),
     "MapAction": NodeType(MapAction, "Action"),
     "PlaceWhereTheFirstTryAimed": NodeType(PlaceWhereTheFirstTryAimed, "Action"),
     "CarryAsideForTheHold": NodeType(

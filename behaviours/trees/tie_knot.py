@@ -1,17 +1,21 @@
 """The knot-tying tree: replay a demonstration's pick-and-place actions on the cable as it lies now (HANDLOOM's knot tying).
 
-    Replay Each Demonstration Action (once per action of the file),
-      Retry Action After A Robot Fault (until the session's time limit):
-        Recover Arms
-        -> Look (Capture, Find Adapters, Detect Endpoints,
-              Find Target Cable: From A Free End, else (No Free End's Cable At An Adapter?
-              -> Trace Ends Against Strands To The Adapter), else (No End's Cable At An Adapter?
-              -> Trace Back From The Adapter And Forward Again), Trace Target Cable)
-        -> Take The Action Unless An Interrupted Try Finished It:
-             (Robot Fault Interrupted This Action? -> Cable As Demonstrated After This Action?),
-             else (Matches Demonstration Before Action? -> Map Action -> Place Where The First Try Aimed
-                   -> Carry Aside To Hold Where Demonstrated -> Pick And Place)
-    -> Look After The Last Action -> Matches Demonstration After The Last Action? -> Shows The Demonstrated Knot?
+    Start Over Where The Loop Was Pulled Out (until the session's time limit):
+      Put The Cable Back Unless This Is The First Replay: First Replay Of The Demonstration?,
+        else Retry Putting Back After A Robot Fault: Recover Arms -> Look -> Map The Adapter's End Back
+          -> Put The Adapter's End Back -> Look -> Map The Free End Back -> Put The Free End Back
+      -> Replay Each Demonstration Action (once per action of the file),
+           Retry Action After A Robot Fault (until the session's time limit):
+             Recover Arms
+             -> Look (Capture, Find Adapters, Detect Endpoints,
+                   Find Target Cable: From A Free End, else (No Free End's Cable At An Adapter?
+                   -> Trace Ends Against Strands To The Adapter), else (No End's Cable At An Adapter?
+                   -> Trace Back From The Adapter And Forward Again), Trace Target Cable)
+             -> Take The Action Unless An Interrupted Try Finished It:
+                  (Robot Fault Interrupted This Action? -> Cable As Demonstrated After This Action?),
+                  else (Matches Demonstration Before Action? -> Remember The Cable As The Replay Began -> Map Action
+                        -> Place Where The First Try Aimed -> Carry Aside To Hold Where Demonstrated -> Pick And Place)
+      -> Look After The Last Action -> Matches Demonstration After The Last Action? -> Shows The Demonstrated Knot?
 
 The cable to tie is the one whose trace from a free end reaches an adapter (distractor cables lie
 loose beside it), traced from that free end as the demonstration was. An end that runs into another
@@ -33,7 +37,10 @@ action counts as taken. Where it does not, the action is mapped again for the ne
 stays where the first try aimed: the place is a displacement from the pick, so a move that had carried
 the pick partway would otherwise be carried that far again. Where the arms' room would move a held
 strand 7-15 mm along the cable, the carry's line moves 2 cm aside instead, if the strand can then be
-held where the demonstration held it. The tree's shape does not
+held where the demonstration held it. A replay that diverged after an action with the cable showing the
+crossings the demonstration began with (most often a pass under that pulled its loop out, dragging the
+adapter along) starts over: the adapter's end, then the free end, are put back where they lay before the
+first action, and the replay begins again from it. The tree's shape does not
 depend on the demonstration (the file is a parameter of `Replay Each Demonstration Action`), so the
 tree ships as a file too (`xml/tie-knot.xml`); the file is read when the tree is built, so a bad one
 stops the session before any motion.
@@ -51,7 +58,7 @@ from py_trees.decorators import Repeat
 
 from behaviours import keys
 from behaviours.conditions import Condition
-from behaviours.failures import FailureKind, RetryAfterRobotFault, report_failure
+from behaviours.failures import FailureKind, FailureReason, RetryAfterRobotFault, RetryOnFailure, report_failure
 from behaviours.jobs import JobBehaviour, JobFailed
 from behaviours.manipulation_actions import ManipulationAction, RecoverArms
 from behaviours.perception_actions import DetectEndpoints, timed_compute
@@ -60,6 +67,7 @@ from behaviours.trees.inspect import FindAdapters, InspectionJob, inspect_charge
 from behaviours.trees.subtrees import capture
 from config import AppConfig
 from manipulation.demonstration import DemonstrationError, load_demonstration
+from manipulation.demonstration_mapping import CABLE_ENDS
 from perception.inspection import agreeing_with_back_traces, ends_not_traced, free_ends, starts_behind_touching_ends
 
 TARGET_END = "/target_end"  # (x, y) of the free end of the cable that reaches an adapter: where its trace starts
@@ -69,6 +77,8 @@ DEMONSTRATION = "/demonstration"  # manipulation.demonstration.Demonstration bei
 STEP = "/demonstration_step"  # index of the action about to run (len(actions) once the last has run)
 MAPPED_ACTION = "/mapped_action"  # manipulation.demonstration_mapping.MappedAction of the action about to run
 FIRST_TRY_PLACE = "/first_try_place"  # (step, (x, y)): where the first mapped try of action `step` put its pick down
+STARTS_OVER = "/demonstration_starts_over"  # int: times the replay started over from its first action
+FIRST_STATE = "/cable_as_replay_began"  # perception.state.CableState of the look before the first replay's first action
 DIVERGED = "demonstration_diverged"  # the failure code of a cable no longer in the demonstration's state
 KNOT_NOT_SEEN = "knot_not_seen"  # the failure code of a last look whose knot is not the demonstrated one
 
@@ -98,6 +108,7 @@ def create_tie_knot_tree(config: AppConfig) -> py_trees.behaviour.Behaviour:
                         memory=True,
                         children=[
                             MatchesDemonstration("Matches Demonstration Before Action?"),
+                            RememberTheCableAsTheReplayBegan("Remember The Cable As The Replay Began"),
                             MapAction("Map Action"),
                             PlaceWhereTheFirstTryAimed("Place Where The First Try Aimed"),
                             CarryAsideForTheHold(
@@ -111,17 +122,39 @@ def create_tie_knot_tree(config: AppConfig) -> py_trees.behaviour.Behaviour:
         ],
     )
     retried = RetryAfterRobotFault("Retry Action After A Robot Fault", each_action)
+    put_back = Sequence(
+        "Put The Cable Back As The Replay Began",
+        memory=True,
+        children=[
+            RecoverArms("Recover Arms Before Putting Back"),
+            look("Look Before Putting The Adapter Back", " Before Putting The Adapter Back"),
+            PutBackWhereItBegan("Map The Adapter's End Back", end="adapter", arc_m=0.04, lift_m=0.03),
+            PickAndPlace("Put The Adapter's End Back"),
+            look("Look Before Putting The Free End Back", " Before Putting The Free End Back"),
+            PutBackWhereItBegan("Map The Free End Back", end="free", arc_m=0.011, lift_m=0.05),
+            PickAndPlace("Put The Free End Back"),
+        ],
+    )
     replay = Sequence(
         "Tie Knot From Demonstration",
         memory=True,
         children=[
+            Selector(
+                "Put The Cable Back Unless This Is The First Replay",
+                memory=True,
+                children=[
+                    FirstReplay("First Replay Of The Demonstration?"),
+                    RetryAfterRobotFault("Retry Putting Back After A Robot Fault", put_back),
+                ],
+            ),
             ReplayDemonstration("Replay Each Demonstration Action", retried, config.session.demonstration),
             look("Look After The Last Action", " After The Last Action"),
             MatchesDemonstration("Matches Demonstration After The Last Action?"),
             ShowsDemonstratedKnot("Shows The Demonstrated Knot?"),
         ],
     )
-    return SessionTimeLimit("Knot Tying Session", replay, limit_s=60.0 * config.session.max_minutes)
+    again = StartOverWhereTheLoopWasPulledOut("Start Over Where The Loop Was Pulled Out", replay)
+    return SessionTimeLimit("Knot Tying Session", again, limit_s=60.0 * config.session.max_minutes)
 
 
 def look(name: str, suffix: str) -> py_trees.behaviour.Behaviour:
@@ -179,12 +212,13 @@ class ReplayDemonstration(Repeat):
         super().__init__(name, child, num_success=len(self.demonstration.actions))
         self.demonstration_file = demonstration
         self.blackboard = self.attach_blackboard_client(name=name)
-        for key in (DEMONSTRATION, STEP):
+        for key in (DEMONSTRATION, STEP, FIRST_TRY_PLACE):
             self.blackboard.register_key(key, access=Access.WRITE)
 
     def initialise(self) -> None:
         super().initialise()
         self.blackboard.set(DEMONSTRATION, self.demonstration)
+        self.blackboard.unset(FIRST_TRY_PLACE)  # a replay begun again has no earlier tries of its actions
         self._publish_step()
 
     def update(self) -> Status:
@@ -197,6 +231,94 @@ class ReplayDemonstration(Repeat):
         count = self.num_success
         done = f"action {self.success + 1} of {count}" if self.success < count else f"all {count} actions replayed"
         self.feedback_message = f"{self.demonstration.knot}: {done}"
+
+
+class StartOverWhereTheLoopWasPulledOut(RetryOnFailure):
+    """The replay again from its first action where it diverged after an action with the cable showing the crossings
+    the demonstration began with: a pass under that pulled its loop out, or a fault that undid a loop, leaves a
+    cable with no knot begun, which the replay can lay out from its adapter and tie again. A cable that diverged
+    any other way is in no state the demonstration knows."""
+
+    tries_key = STARTS_OVER
+    again_from = "a cable laid out from its adapter"
+
+    def __init__(self, name: str, child: py_trees.behaviour.Behaviour):
+        super().__init__(name, child)
+        for key in (keys.STATE, DEMONSTRATION, STEP):
+            self.blackboard.register_key(key, access=Access.READ)
+
+    def retries(self, failure: FailureReason) -> bool:
+        if failure.code != DIVERGED or not self.blackboard.exists(STEP) or self.blackboard.get(STEP) == 0:
+            return False
+        return self.blackboard.get(keys.STATE).crossing_count == self.blackboard.get(DEMONSTRATION).crossings_before(0)
+
+
+class FirstReplay(Condition):
+    """The replay has not started over: the cable lies as the scene began, so the first action starts on it as it is."""
+
+    reads = (STARTS_OVER,)
+
+    def check(self):
+        starts = self.blackboard.get(STARTS_OVER)
+        return starts == 0, "the first replay" if starts == 0 else f"started over {starts} time(s)"
+
+
+class RememberTheCableAsTheReplayBegan(py_trees.behaviour.Behaviour):
+    """The cable's state before the first action of the first replay, kept for putting the free end back there
+    if the replay starts over; later looks leave it as it was."""
+
+    def __init__(self, name: str):
+        super().__init__(name)
+        self.blackboard = self.attach_blackboard_client(name=name)
+        for key in (keys.STATE, STEP):
+            self.blackboard.register_key(key, access=Access.READ)
+        self.blackboard.register_key(FIRST_STATE, access=Access.WRITE)
+
+    def update(self) -> Status:
+        if self.blackboard.exists(FIRST_STATE):
+            self.feedback_message = "kept from the look before the first action"
+        elif self.blackboard.get(STEP) != 0:
+            self.feedback_message = "the replay began before this look"
+        else:
+            self.blackboard.set(FIRST_STATE, self.blackboard.get(keys.STATE))
+            self.feedback_message = "this look's cable, as the replay began"
+        return Status.SUCCESS
+
+
+class PutBackWhereItBegan(JobBehaviour):
+    """The move that puts the point `arc_m` from one `end` of the target cable ("free" or "adapter") back where it lay
+    as the replay began, `lift_m` up: after a pulled-out loop, the adapter's end, then the free end, lay the cable out
+    as the scene did, the state the demonstration starts from (`manipulation.demonstration_mapping.put_back_where_it_began`)."""
+
+    reads = (keys.STATE, FIRST_STATE)
+    writes = (MAPPED_ACTION,)
+    unexpected_error_kind = FailureKind.PLANNING
+
+    def __init__(self, name: str, end: str, arc_m: float, lift_m: float):
+        super().__init__(name)
+        if end not in CABLE_ENDS:
+            raise ValueError(f"end must be one of {CABLE_ENDS}, got {end!r}")
+        if not (arc_m >= 0 and lift_m > 0):
+            raise ValueError(f"arc_m must be >= 0 and lift_m > 0, got {arc_m} and {lift_m}")
+        self.end, self.arc_m, self.lift_m = end, arc_m, lift_m
+
+    def inputs(self):
+        return self.blackboard.get(keys.STATE), self.blackboard.get(FIRST_STATE)
+
+    def work(self, inputs, cancel: threading.Event):
+        state, first = inputs
+        return self.services.manipulation.put_back_where_it_began(state, first, end=self.end, arc_m=self.arc_m, lift_m=self.lift_m)
+
+    def finish(self, mapped) -> Status:
+        self.blackboard.set(MAPPED_ACTION, mapped)
+        self.services.record.event(
+            "put_back", behaviour=self.name, end=self.end, pick_px=list(mapped.pick_px), place_px=list(mapped.place_px)
+        )
+        (px, py), (qx, qy) = mapped.pick_px, mapped.place_px
+        self.feedback_message = (
+            f"the {self.end} end's point {100 * self.arc_m:.1f} cm in: ({px:.0f}, {py:.0f}) back to ({qx:.0f}, {qy:.0f})"
+        )
+        return Status.SUCCESS
 
 
 class FindTargetCable(InspectionJob):

@@ -140,6 +140,13 @@
     <Condition ID="EveryTraceAtAnAdapter" />
     <Condition ID="EachAdapterReachedOnce" />
     <Action ID="ReportIncomplete" />
+    <Decorator ID="StartOverWhereTheLoopWasPulledOut" />
+    <Condition ID="FirstReplay" />
+    <Action ID="PutBackWhereItBegan">
+      <input_port name="end" type="std::string">one of free, adapter</input_port>
+      <input_port name="arc_m" type="double" />
+      <input_port name="lift_m" type="double" />
+    </Action>
     <Decorator ID="ReplayDemonstration">
       <input_port name="demonstration" type="std::string" />
     </Decorator>
@@ -152,6 +159,7 @@
     <Condition ID="ShowsCrossingsAfterAction" />
     <Condition ID="MatchesDemonstration" />
     <Condition ID="ShowsDemonstratedKnot" />
+    <Action ID="RememberTheCableAsTheReplayBegan" />
     <Action ID="MapAction" />
     <Action ID="PlaceWhereTheFirstTryAimed" />
     <Action ID="CarryAsideForTheHold">
