@@ -142,6 +142,7 @@ class RecordingManipulation:
         self.mapped = []  # (demonstration action, replay_by) of each map_action() call
         self.placed = []  # the mapped action each pick_and_place() call ran
         self.hold_slides = []  # what each hold_slide_m() call answers, in turn (0.0 once they run out: the hold as mapped)
+        self.put_back = []  # (end, state of now, first state) of each put_back_where_it_began() call
 
     def _act(self, name, cancel):
         self.calls.append(name)
@@ -205,6 +206,12 @@ class RecordingManipulation:
         from manipulation.demonstration_mapping import carry_moved_aside
 
         return carry_moved_aside(mapped, away_m * 1000.0)  # 1 px a mm, as the fakes' scale
+
+    def put_back_where_it_began(self, state, first_state, *, end, arc_m, lift_m):
+        from manipulation.demonstration_mapping import MappedAction
+
+        self.put_back.append((end, state, first_state))
+        return MappedAction(pick_px=(arc_m, 0.0), place_px=(arc_m, 1.0), pick_arc_m=arc_m, arm=None, lift_m=lift_m)
 
 
 class ScriptedManipulation(RecordingManipulation):

@@ -163,6 +163,28 @@ def test_a_last_action_that_leaves_other_crossings_than_demonstrated_fails_the_r
     assert failure.message == "after the last action (3): the cable shows 2 crossing(s), the demonstration 3"
 
 
+def test_a_loop_pulled_out_by_the_last_action_puts_the_cable_back_as_it_began_and_starts_the_replay_over(make_services, tmp_path):
+    scripted = perception([0, 1, 2, 0, 0, 0, 0, 1, 2, 3])  # no crossing after the last action; two looks to put back; again
+    first = scripted.states[0]
+    services = make_services(scripted)
+    status, board = run(services, tmp_path)
+    assert status == Status.SUCCESS
+    manipulation = services.manipulation
+    assert [(end, start is first) for end, _, start in manipulation.put_back] == [("adapter", True), ("free", True)]
+    assert manipulation.calls == ["pick_and_place"] * 8  # three actions, two moves putting the cable back, three actions again
+    assert [action for action, _ in manipulation.mapped] == list(demonstration().actions) * 2
+    assert board.get("/demonstration_starts_over") == 1
+    failures = [f["message"] for kind, f in services.record.events if kind == "failure"]
+    assert failures == ["after the last action (3): the cable shows 0 crossing(s), the demonstration 3"]
+
+
+def test_a_loop_lost_on_every_replay_starts_over_until_the_sessions_time_limit(make_services, tmp_path):
+    services = make_services(perception([0, 1, 0]))  # action 2 never finds the loop action 1 laid: 0 crossings, every look after
+    status, board = run(services, tmp_path, max_minutes=1.0)
+    assert status == Status.FAILURE and board.get(keys.FAILURE).code == "time_limit"
+    assert board.get("/demonstration_starts_over") >= 2 and len(services.manipulation.put_back) >= 4
+
+
 @pytest.mark.parametrize(
     "read, named", [("0_1", "the trace's knot invariants name 0_1"), (None, "the trace's knot invariants could not name the knot")]
 )

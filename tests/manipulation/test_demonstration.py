@@ -300,3 +300,27 @@ def test_only_a_held_strands_carry_with_a_length_moves_aside():
         carry_moved_aside(MappedAction((0.0, 0.0), (10.0, 0.0), 0.1, "left", 0.011), 20.0)
     with pytest.raises(ValueError, match="no length"):
         carry_moved_aside(MappedAction((5.0, 5.0), (5.0, 5.0), 0.1, "left", 0.011, hold_px=(9.0, 9.0), hold_lift_m=0.09), 20.0)
+
+
+@pytest.mark.parametrize("end, arc_px", [("free", 11.0), ("adapter", 40.0)])
+def test_a_point_put_back_is_picked_on_the_trace_of_now_and_placed_where_it_lay_on_the_first_trace(end, arc_px):
+    from manipulation.demonstration_mapping import put_back_where_it_began
+
+    first = np.stack([np.linspace(100.0, 900.0, 81), np.full(81, 300.0)], axis=1)  # straight out from the adapter at x = 900
+    now = np.array([[400.0, 100.0], [400.0, 500.0], [800.0, 500.0]])  # bent back on itself, 800 px long, adapter at (800, 500)
+    moved = put_back_where_it_began(now, first, px_per_m=1000.0, end=end, arc_m=arc_px / 1000.0, lift_m=0.04)
+    if end == "free":
+        assert moved.pick_px == pytest.approx((400.0, 100.0 + arc_px)) and moved.place_px == pytest.approx((100.0 + arc_px, 300.0))
+    else:
+        assert moved.pick_px == pytest.approx((800.0 - arc_px, 500.0)) and moved.place_px == pytest.approx((900.0 - arc_px, 300.0))
+    assert (moved.arm, moved.lift_m, moved.hold_px) == (None, 0.04, None)  # either arm, whichever reaches; nothing held
+
+
+def test_a_put_back_refuses_a_trace_too_short_for_its_point_and_an_unknown_end():
+    from manipulation.demonstration_mapping import put_back_where_it_began
+
+    long, short = np.array([[0.0, 0.0], [500.0, 0.0]]), np.array([[0.0, 0.0], [20.0, 0.0]])
+    with pytest.raises(ValueError, match="the first trace is 0.020 m long, too short for a point 0.04 m from its adapter end"):
+        put_back_where_it_began(long, short, px_per_m=1000.0, end="adapter", arc_m=0.04, lift_m=0.03)
+    with pytest.raises(ValueError, match=r"end must be one of \('free', 'adapter'\), got 'middle'"):
+        put_back_where_it_began(long, long, px_per_m=1000.0, end="middle", arc_m=0.04, lift_m=0.03)
