@@ -127,12 +127,8 @@ def create_tie_knot_tree(config: AppConfig) -> py_trees.behaviour.Behaviour:
         memory=True,
         children=[
             RecoverArms("Recover Arms Before Putting Back"),
-            look("Look Before Putting The Adapter Back", " Before Putting The Adapter Back"),
-            PutBackWhereItBegan("Map The Adapter's End Back", end="adapter", arc_m=0.04, lift_m=0.03),
-            PickAndPlace("Put The Adapter's End Back"),
-            look("Look Before Putting The Free End Back", " Before Putting The Free End Back"),
-            PutBackWhereItBegan("Map The Free End Back", end="free", arc_m=0.011, lift_m=0.05),
-            PickAndPlace("Put The Free End Back"),
+            *_put_back("The Adapter's End", end="adapter", arc_m=0.04, lift_m=0.03),
+            *_put_back("The Free End", end="free", arc_m=0.011, lift_m=0.05),
         ],
     )
     replay = Sequence(
@@ -186,6 +182,15 @@ def look(name: str, suffix: str) -> py_trees.behaviour.Behaviour:
             TraceTargetCable(f"Trace Target Cable{suffix}"),
         ],
     )
+
+
+def _put_back(what: str, *, end: str, arc_m: float, lift_m: float) -> list[py_trees.behaviour.Behaviour]:
+    """A look, then the point `arc_m` from the target cable's `end` put back where it lay as the replay began."""
+    return [
+        look(f"Look Before Putting {what} Back", f" Before Putting {what} Back"),
+        PutBackWhereItBegan(f"Map {what} Back", end=end, arc_m=arc_m, lift_m=lift_m),
+        PickAndPlace(f"Put {what} Back"),
+    ]
 
 
 def _unless_found(name: str, condition: str, search: py_trees.behaviour.Behaviour) -> Sequence:

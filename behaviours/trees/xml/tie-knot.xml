@@ -10,24 +10,24 @@
             <RetryAfterRobotFault name="Retry Putting Back After A Robot Fault">
               <Sequence name="Put The Cable Back As The Replay Began">
                 <RecoverArms name="Recover Arms Before Putting Back"/>
-                <Sequence name="Look Before Putting The Adapter Back">
-                  <RetryUntilSuccessful name="Retry Capture Before Putting The Adapter Back" num_attempts="3">
-                    <Capture name="Capture Before Putting The Adapter Back"/>
+                <Sequence name="Look Before Putting The Adapter's End Back">
+                  <RetryUntilSuccessful name="Retry Capture Before Putting The Adapter's End Back" num_attempts="3">
+                    <Capture name="Capture Before Putting The Adapter's End Back"/>
                   </RetryUntilSuccessful>
-                  <FindAdapters name="Find Adapters Before Putting The Adapter Back"/>
-                  <DetectEndpoints name="Detect Endpoints Before Putting The Adapter Back"/>
-                  <Fallback name="Find Target Cable Before Putting The Adapter Back">
-                    <FindTargetCable name="Target Cable From A Free End Before Putting The Adapter Back"/>
-                    <Sequence name="Target Cable From An End Against A Strand Before Putting The Adapter Back">
-                      <NoCandidateAtAnAdapter name="No Free End's Cable At An Adapter Before Putting The Adapter Back?"/>
-                      <FindTargetCableFromEndAgainstStrand name="Trace Ends Against Strands To The Adapter Before Putting The Adapter Back"/>
+                  <FindAdapters name="Find Adapters Before Putting The Adapter's End Back"/>
+                  <DetectEndpoints name="Detect Endpoints Before Putting The Adapter's End Back"/>
+                  <Fallback name="Find Target Cable Before Putting The Adapter's End Back">
+                    <FindTargetCable name="Target Cable From A Free End Before Putting The Adapter's End Back"/>
+                    <Sequence name="Target Cable From An End Against A Strand Before Putting The Adapter's End Back">
+                      <NoCandidateAtAnAdapter name="No Free End's Cable At An Adapter Before Putting The Adapter's End Back?"/>
+                      <FindTargetCableFromEndAgainstStrand name="Trace Ends Against Strands To The Adapter Before Putting The Adapter's End Back"/>
                     </Sequence>
-                    <Sequence name="Target Cable Traced Back From Its Adapter Before Putting The Adapter Back">
-                      <NoCandidateAtAnAdapter name="No End's Cable At An Adapter Before Putting The Adapter Back?"/>
-                      <FindTargetCableFromItsAdapter name="Trace Back From The Adapter And Forward Again Before Putting The Adapter Back"/>
+                    <Sequence name="Target Cable Traced Back From Its Adapter Before Putting The Adapter's End Back">
+                      <NoCandidateAtAnAdapter name="No End's Cable At An Adapter Before Putting The Adapter's End Back?"/>
+                      <FindTargetCableFromItsAdapter name="Trace Back From The Adapter And Forward Again Before Putting The Adapter's End Back"/>
                     </Sequence>
                   </Fallback>
-                  <TraceTargetCable name="Trace Target Cable Before Putting The Adapter Back"/>
+                  <TraceTargetCable name="Trace Target Cable Before Putting The Adapter's End Back"/>
                 </Sequence>
                 <PutBackWhereItBegan name="Map The Adapter's End Back" end="adapter" arc_m="0.04" lift_m="0.03"/>
                 <PickAndPlace name="Put The Adapter's End Back"/>
