@@ -241,11 +241,11 @@ class ReplayDemonstration(Repeat):
 class StartOverWhereTheLoopWasPulledOut(RetryOnFailure):
     """The replay again from its first action where it diverged after an action with the cable showing the crossings
     the demonstration began with: a pass under that pulled its loop out, or a fault that undid a loop, leaves a
-    cable with no knot begun, which the replay can lay out from its adapter and tie again. A cable that diverged
+    cable with no knot begun, which the replay can put back as it began and tie again. A cable that diverged
     any other way is in no state the demonstration knows."""
 
     tries_key = STARTS_OVER
-    again_from = "a cable laid out from its adapter"
+    again_from = "the cable put back as the replay began"
 
     def __init__(self, name: str, child: py_trees.behaviour.Behaviour):
         super().__init__(name, child)
@@ -269,7 +269,7 @@ class FirstReplay(Condition):
 
 
 class RememberTheCableAsTheReplayBegan(py_trees.behaviour.Behaviour):
-    """The cable's state before the first action of the first replay, kept for putting the free end back there
+    """The cable's state before the first action of the first replay, kept for putting its ends back there
     if the replay starts over; later looks leave it as it was."""
 
     def __init__(self, name: str):

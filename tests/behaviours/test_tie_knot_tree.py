@@ -15,6 +15,7 @@ from behaviours.failures import FailureKind
 from behaviours.jobs import JobFailed
 from behaviours.ticking import tick_until_done
 from behaviours.trees import TREE_FACTORIES, create_tree
+from behaviours.trees.tie_knot import STARTS_OVER
 from config import load_config
 from manipulation.demonstration import Demonstration, DemonstrationAction, DemonstrationError, TracePosition, save_demonstration
 from perception.endpoints.tees import TouchingEnd
@@ -173,7 +174,7 @@ def test_a_loop_pulled_out_by_the_last_action_puts_the_cable_back_as_it_began_an
     assert [(end, start is first) for end, _, start in manipulation.put_back] == [("adapter", True), ("free", True)]
     assert manipulation.calls == ["pick_and_place"] * 8  # three actions, two moves putting the cable back, three actions again
     assert [action for action, _ in manipulation.mapped] == list(demonstration().actions) * 2
-    assert board.get("/demonstration_starts_over") == 1
+    assert board.get(STARTS_OVER) == 1
     failures = [f["message"] for kind, f in services.record.events if kind == "failure"]
     assert failures == ["after the last action (3): the cable shows 0 crossing(s), the demonstration 3"]
 
@@ -182,7 +183,7 @@ def test_a_loop_lost_on_every_replay_starts_over_until_the_sessions_time_limit(m
     services = make_services(perception([0, 1, 0]))  # action 2 never finds the loop action 1 laid: 0 crossings, every look after
     status, board = run(services, tmp_path, max_minutes=1.0)
     assert status == Status.FAILURE and board.get(keys.FAILURE).code == "time_limit"
-    assert board.get("/demonstration_starts_over") >= 2 and len(services.manipulation.put_back) >= 4
+    assert board.get(STARTS_OVER) >= 2 and len(services.manipulation.put_back) >= 4
 
 
 @pytest.mark.parametrize(
