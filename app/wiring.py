@@ -318,6 +318,12 @@ class CableManipulation:
 
         return carry_moved_aside(mapped, away_m * self.backend.workspace.px_per_m)
 
+    def carry_around_the_hold(self, mapped, clearance_m: float):
+        """`mapped` with its carry bent over a point `clearance_m` from the held strand's grasp."""
+        from manipulation.demonstration_mapping import carry_around_the_hold
+
+        return carry_around_the_hold(mapped, clearance_m * self.backend.workspace.px_per_m)
+
     def put_back_where_it_began(self, state, first_state, *, end: str, arc_m: float, lift_m: float):
         """A point of the cable carried back to where it lay on `first_state`'s trace, in this camera's scale; a trace too short for it is a precondition failure."""
         from manipulation.demonstration_mapping import put_back_where_it_began
@@ -343,6 +349,7 @@ class CableManipulation:
                 trace_px=state.trace.points,
                 hold_px=mapped.hold_px,
                 hold_lift_m=mapped.hold_lift_m,
+                carry_via_px=mapped.carry_via_px,
             )
 
     def _run(self, plan, cancel: threading.Event):

@@ -110,6 +110,9 @@ class ManipulationService(Protocol):
     def carry_moved_aside(self, mapped: Any, away_m: float) -> Any:
         """A `MappedAction` with its place moved `away_m` square to the carry, away from its held strand."""
 
+    def carry_around_the_hold(self, mapped: Any, clearance_m: float) -> Any:
+        """A `MappedAction` whose carry bends over a point `clearance_m` from its held strand's grasp, on the side the straight carry passes."""
+
     def put_back_where_it_began(self, state: Any, first_state: Any, *, end: str, arc_m: float, lift_m: float) -> Any:
         """A `MappedAction` carrying the point `arc_m` from `end` ("free" or "adapter") of `state`'s trace back to where it lay on `first_state`'s."""
 

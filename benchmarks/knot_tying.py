@@ -28,7 +28,8 @@ from config import arguments  # noqa: E402
 from manipulation.demonstration import DemonstrationError, load_demonstration  # noqa: E402
 
 RESULTS = Path(__file__).resolve().parent / "results"
-PRESET = Path(__file__).resolve().parents[1] / "config" / "presets" / "tasks" / "tie-knot.yaml"
+ROOT = Path(__file__).resolve().parents[1]
+PRESET = ROOT / "config" / "presets" / "tasks" / "tie-knot.yaml"
 TIERS = ("B1", "B2", "B3")
 PAPER = {"B1": "5/5", "B2": "4/5", "B3": "3/5"}  # HANDLOOM on the real YuMi, 0-2 distractors
 
@@ -72,7 +73,7 @@ def run_trial(demonstration: str, tier: str, seed: int, out_dir: str, max_minute
         "out_dir": out_dir,
         "snapshots": "none",
         "max_minutes": max_minutes,
-        "demonstration": demonstration,
+        "demonstration": str(ROOT / demonstration),  # a worker's working directory need not be the repository's
     }
     config = load_config(PRESET, overrides={"session": session})
     summary = run_session(config, printer=lambda *_: None)
@@ -142,12 +143,17 @@ def report(trials: list[Trial], command: str) -> str:
 
 
 def demonstration_file(text: str) -> str:
-    """An argparse `type`: a demonstration file that loads, checked before any trial runs (a bad one would crash every trial)."""
+    """An argparse `type`: a demonstration file that loads, checked before any trial runs (a bad one would crash every trial).
+
+    Returned relative to the repository where it lies inside it (as trials name it, whatever the working
+    directory), else absolute: Ray's workers do not share the command's working directory.
+    """
     try:
         load_demonstration(text)
     except DemonstrationError as error:
         raise argparse.ArgumentTypeError(str(error)) from None
-    return text
+    path = Path(text).resolve()
+    return str(path.relative_to(ROOT)) if path.is_relative_to(ROOT) else str(path)
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -28,6 +28,7 @@ class MappedAction:
     lift_m: float
     hold_px: tuple[float, float] | None = None  # where the other arm picks up the strand it holds during the carry
     hold_lift_m: float | None = None
+    carry_via_px: tuple[float, float] | None = None  # a point the carry passes over on its way, around the holding gripper
 
 
 def record_action(
@@ -117,6 +118,32 @@ def carry_moved_aside(mapped: MappedAction, away_px: float) -> MappedAction:
         square = -square
     moved = place + away_px * square
     return replace(mapped, place_px=(float(moved[0]), float(moved[1])))
+
+
+def carry_around_the_hold(mapped: MappedAction, clearance_px: float) -> MappedAction:
+    """`mapped` with its carry passing over a point `clearance_px` from the held strand's grasp, on the side its straight line passes.
+
+    The straight carry from pick to place can pass closer to the holding gripper than the arms
+    allow (or sweep the carrying arm across the holding one); bending it around the hold keeps
+    pick, place and hold where they were mapped, so the cable lies as demonstrated.
+    """
+    if mapped.hold_px is None:
+        raise ValueError("only an action that holds a strand has a hold to carry around")
+    if not (np.isfinite(clearance_px) and clearance_px > 0):
+        raise ValueError(f"clearance_px must be a finite distance > 0, got {clearance_px!r}")
+    pick, place, hold = (
+        _pixel(xy, name) for xy, name in ((mapped.pick_px, "pick_px"), (mapped.place_px, "place_px"), (mapped.hold_px, "hold_px"))
+    )
+    carry = place - pick
+    length_sq = float(carry @ carry)
+    if length_sq < 1e-18:
+        raise ValueError("the carry has no length, so no line to bend")
+    nearest = pick + np.clip((hold - pick) @ carry / length_sq, 0.0, 1.0) * carry
+    away = nearest - hold
+    if np.linalg.norm(away) < 1e-9:  # the line runs through the hold: go round on its left
+        away = np.array([-carry[1], carry[0]])
+    via = hold + clearance_px * away / np.linalg.norm(away)
+    return replace(mapped, carry_via_px=(float(via[0]), float(via[1])))
 
 
 def _trace_position(trace: np.ndarray, visits_px: np.ndarray, arc_px: float, px_per_m: float) -> TracePosition:

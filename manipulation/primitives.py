@@ -333,6 +333,7 @@ def plan_pick_and_place(
     trace_px: np.ndarray | None = None,
     hold_px=None,
     hold_lift_m: float | None = None,
+    carry_via_px=None,
 ) -> Plan | PlanFailure:
     """Pinch the cable at one pixel and put it down at another (knot tying from demonstrations).
 
@@ -341,7 +342,8 @@ def plan_pick_and_place(
     top: a pass under a strand, which a pick-and-place alone cannot make. Both grasps close
     before anything lifts, so each lands where the picture showed its cable. Where the arms
     could not hold the strand there (too near the carried end, or crossing), it is held at the
-    nearest point along the trace, within `MAX_HOLD_SLIDE_M`, where they can.
+    nearest point along the trace, within `MAX_HOLD_SLIDE_M`, where they can. With `carry_via_px`, the
+    carry under passes over that pixel on its way to the place, around the holding gripper.
     """
     trace = None if trace_px is None else as_trace(trace_px)
     pick = _grasp(observation, workspace, pick_px, trace)
@@ -368,6 +370,7 @@ def plan_pick_and_place(
     if hold_lift_m is None or not hold_lift_m > 0:
         raise ValueError(f"a held strand needs a positive hold_lift_m, got {hold_lift_m!r}")
     hold_arm = next(other for other in ARMS if other != arm)
+    via = () if carry_via_px is None else (_carry_via(workspace, carry_via_px, arm, lift_z, pick.yaw_rad),)
     above = replace(robot_config, lift_height_m=hold_lift_m)  # approach and retreat above the held strand's height
     first = None
     for slide_px, hold_xy in _along_trace(workspace, trace, hold_px, MAX_HOLD_SLIDE_M):
@@ -384,6 +387,7 @@ def plan_pick_and_place(
                     ),
                     "hold strand up",
                 ),
+                *via,
                 Waypoint((_target(arm, place_m[:2], lift_z, pick.yaw_rad),), "carry under"),
                 *_put_down_steps(workspace, above, [(arm, place_m[:2], pick.yaw_rad)]),
                 *_put_down_steps(workspace, above, [(hold_arm, hold.position_m[:2], hold.yaw_rad)]),
@@ -400,6 +404,13 @@ def plan_pick_and_place(
             return plan
         first = first or plan
     return first
+
+
+def _carry_via(workspace: Workspace, via_px, arm: Arm, lift_z: float, yaw_rad: float) -> Waypoint:
+    xy = np.asarray(via_px, dtype=float).reshape(-1)
+    if xy.shape != (2,) or not np.isfinite(xy).all():
+        raise ValueError(f"carry_via_px must be one pixel (x, y), got {via_px!r}")
+    return Waypoint((_target(arm, workspace.pixel_to_table(xy[None])[0][:2], lift_z, yaw_rad),), "carry around the hold")
 
 
 def _along_trace(workspace: Workspace, trace: np.ndarray | None, xy_px, max_slide_m: float):

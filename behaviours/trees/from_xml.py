@@ -84,6 +84,7 @@ from behaviours.trees.inspect import (
     TracesAgree,
 )
 from behaviours.trees.tie_knot import (
+    CarryAroundTheHold,
     CarryAsideForTheHold,
     FindTargetCable,
     FindTargetCableFromEndAgainstStrand,
@@ -230,6 +231,15 @@ OUR_NODES: dict[str, NodeType] = {
             "hold_within_m": Attribute(float, minimum=0.0),
             "slide_up_to_m": Attribute(float, minimum=0.0),
             "carry_aside_m": Attribute(float, minimum=0.0),
+        },
+    ),
+    "CarryAroundTheHold": NodeType(
+        CarryAroundTheHold,
+        "Action",
+        {
+            "clearance_m": Attribute(float, minimum=0.0),
+            "up_to_m": Attribute(float, minimum=0.0),
+            "step_m": Attribute(float, minimum=0.0),
         },
     ),
     "PickAndPlace": NodeType(PickAndPlace, "Action"),

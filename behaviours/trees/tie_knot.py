@@ -14,7 +14,8 @@
              -> Take The Action Unless An Interrupted Try Finished It:
                   (Robot Fault Interrupted This Action? -> Cable As Demonstrated After This Action?),
                   else (Matches Demonstration Before Action? -> Remember The Cable As The Replay Began -> Map Action
-                        -> Place Where The First Try Aimed -> Carry Aside To Hold Where Demonstrated -> Pick And Place)
+                        -> Place Where The First Try Aimed -> Carry Aside To Hold Where Demonstrated
+                        -> Carry Around The Hold Where The Arms Would Meet -> Pick And Place)
       -> Look After The Last Action -> Matches Demonstration After The Last Action? -> Shows The Demonstrated Knot?
 
 The cable to tie is the one whose trace from a free end reaches an adapter (distractor cables lie
@@ -37,7 +38,8 @@ action counts as taken. Where it does not, the action is mapped again for the ne
 stays where the first try aimed: the place is a displacement from the pick, so a move that had carried
 the pick partway would otherwise be carried that far again. Where the arms' room would move a held
 strand 7-15 mm along the cable, the carry's line moves 2 cm aside instead, if the strand can then be
-held where the demonstration held it. A replay that diverged after an action with the cable showing the
+held where the demonstration held it; where no plan carries the pick straight past the held strand at all,
+the carry bends round the hold, 6.2-10.2 cm from it, with pick, place and hold where they were mapped. A replay that diverged after an action with the cable showing the
 crossings the demonstration began with (most often a pass under that pulled its loop out, dragging the
 adapter along) starts over: the adapter's end, then the free end, are put back where they lay before the
 first action, and the replay begins again from it. The tree's shape does not
@@ -51,6 +53,7 @@ from __future__ import annotations
 import dataclasses
 import threading
 
+import numpy as np
 import py_trees
 from py_trees.common import Access, Status
 from py_trees.composites import Selector, Sequence
@@ -113,6 +116,9 @@ def create_tie_knot_tree(config: AppConfig) -> py_trees.behaviour.Behaviour:
                             PlaceWhereTheFirstTryAimed("Place Where The First Try Aimed"),
                             CarryAsideForTheHold(
                                 "Carry Aside To Hold Where Demonstrated", hold_within_m=0.007, slide_up_to_m=0.015, carry_aside_m=0.02
+                            ),
+                            CarryAroundTheHold(
+                                "Carry Around The Hold Where The Arms Would Meet", clearance_m=0.062, up_to_m=0.102, step_m=0.01
                             ),
                             PickAndPlace("Pick And Place"),
                         ],
@@ -635,6 +641,51 @@ class CarryAsideForTheHold(JobBehaviour):
         self.blackboard.set(MAPPED_ACTION, mapped)
         if slides is not None:
             self.services.record.event("hold_room", behaviour=self.name, place_px=list(mapped.place_px), **slides)
+        self.feedback_message = message
+        return Status.SUCCESS
+
+
+class CarryAroundTheHold(JobBehaviour):
+    """Where no plan carries the pick straight to its place past the held strand, the carry bends over a point
+    `clearance_m` from the hold (on the side the straight line passes), then `step_m` farther each try up to
+    `up_to_m`, and the first bend the arms can make is kept.
+
+    A demonstration mapped onto a new cable can put the held strand within the arms' 6 cm of the
+    carry's straight line; the hold can slide 3 cm along its strand, and a line passing 1-3 cm
+    from it needs more. Bending the carry leaves pick, place and hold where they were mapped.
+    """
+
+    reads = (keys.OBSERVATION, keys.STATE, MAPPED_ACTION)
+    writes = (MAPPED_ACTION,)
+    unexpected_error_kind = FailureKind.PLANNING
+
+    def __init__(self, name: str, clearance_m: float, up_to_m: float, step_m: float):
+        super().__init__(name)
+        if not (0.0 < clearance_m <= up_to_m and step_m > 0.0):
+            raise ValueError(f"a bend needs 0 < clearance_m <= up_to_m and step_m > 0, got {clearance_m}, {up_to_m} and {step_m}")
+        self.clearances_m = tuple(float(c) for c in np.arange(clearance_m, up_to_m + 1e-9, step_m))
+
+    def inputs(self):
+        return self.blackboard.get(keys.OBSERVATION), self.blackboard.get(keys.STATE), self.blackboard.get(MAPPED_ACTION)
+
+    def work(self, inputs, cancel: threading.Event):
+        observation, state, mapped = inputs
+        if mapped.hold_px is None:
+            return mapped, None, "no held strand: the carry straight"
+        manipulation = self.services.manipulation
+        if manipulation.hold_slide_m(observation, state, mapped) is not None:
+            return mapped, None, "the carry straight: the arms have room"
+        for clearance in self.clearances_m:
+            around = manipulation.carry_around_the_hold(mapped, clearance)
+            if manipulation.hold_slide_m(observation, state, around) is not None:
+                return around, clearance, f"the carry bent {100 * clearance:.1f} cm round the hold"
+        return mapped, None, f"the carry straight: no bend up to {100 * self.clearances_m[-1]:.1f} cm from the hold gives the arms room"
+
+    def finish(self, chosen) -> Status:
+        mapped, clearance, message = chosen
+        self.blackboard.set(MAPPED_ACTION, mapped)
+        if clearance is not None:
+            self.services.record.event("carry_around", behaviour=self.name, via_px=list(mapped.carry_via_px), clearance_m=clearance)
         self.feedback_message = message
         return Status.SUCCESS
 

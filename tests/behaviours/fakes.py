@@ -207,6 +207,11 @@ class RecordingManipulation:
 
         return carry_moved_aside(mapped, away_m * 1000.0)  # 1 px a mm, as the fakes' scale
 
+    def carry_around_the_hold(self, mapped, clearance_m):
+        from manipulation.demonstration_mapping import carry_around_the_hold
+
+        return carry_around_the_hold(mapped, clearance_m * 1000.0)
+
     def put_back_where_it_began(self, state, first_state, *, end, arc_m, lift_m):
         from manipulation.demonstration_mapping import MappedAction
 

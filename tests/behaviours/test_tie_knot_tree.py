@@ -140,6 +140,37 @@ def test_a_hold_the_arms_room_would_move_far_moves_the_carry_aside_instead(make_
     assert room.get("moved_aside", False) is moved and room["slide_as_mapped_m"] == slides[0]
 
 
+@pytest.mark.parametrize(
+    "slides, clearance_m",
+    [
+        ([0.004, 0.0], None),  # a plan with the carry straight: it stays straight
+        ([None, None, None, None, 0.001], 0.072),  # no straight plan, none aside, none bent 6.2 cm: bent 7.2 cm
+        ([None] * 8, None),  # no bend gives the arms room: straight, and the move says why
+    ],
+)
+def test_a_carry_the_arms_cannot_make_straight_is_bent_round_the_hold(make_services, tmp_path, slides, clearance_m):
+    services = make_services(perception([0, 1, 2, 3]))
+    services.manipulation.hold_slides = list(slides)
+    status, _ = run(services, tmp_path, held_last_action())
+    assert status == Status.SUCCESS
+    carried = services.manipulation.placed[2]
+    bends = [fields for kind, fields in services.record.events if kind == "carry_around"]
+    if clearance_m is None:
+        assert carried.carry_via_px is None and bends == []
+        return
+    assert np.linalg.norm(np.subtract(carried.carry_via_px, carried.hold_px)) == pytest.approx(1000.0 * clearance_m)
+    assert carried.place_px == pytest.approx((0.35, 1.3)) and carried.hold_px == (0.4, 1.0)  # where the cable goes is as mapped
+    assert [b["clearance_m"] for b in bends] == [clearance_m]
+
+
+def test_a_bend_round_the_hold_needs_a_distance_to_bend_by():
+    from behaviours.trees.tie_knot import CarryAroundTheHold
+
+    for clearance_m, up_to_m, step_m in ((0.0, 0.1, 0.01), (0.09, 0.075, 0.01), (0.075, 0.1, 0.0)):
+        with pytest.raises(ValueError, match="a bend needs 0 < clearance_m <= up_to_m and step_m > 0"):
+            CarryAroundTheHold("Carry Around", clearance_m=clearance_m, up_to_m=up_to_m, step_m=step_m)
+
+
 def test_the_target_is_traced_from_its_free_end_to_its_adapter_among_distractors(make_services, tmp_path):
     scripted = perception([0, 1, 2, 3])
     starts = []

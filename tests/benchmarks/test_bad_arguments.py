@@ -51,3 +51,15 @@ def test_an_unknown_tier_is_refused_before_any_episode_and_no_table_is_written(t
         benchmark.main(["--tiers", "Q1", "--out", str(tmp_path / "runs"), *results])
     assert exited.value.code == 2 and "invalid choice: 'Q1'" in capsys.readouterr().err
     assert not list(tmp_path.iterdir())
+
+
+def test_a_demonstration_is_named_by_its_place_in_the_repository_whatever_the_working_directory(tmp_path, monkeypatch):
+    """Trials on Ray workers whose working directory was not the command's could not open a relative path, and crashed."""
+    from benchmarks import knot_tying
+
+    monkeypatch.chdir(knot_tying.ROOT / "config")
+    assert knot_tying.demonstration_file("demonstrations/overhand.yaml") == "config/demonstrations/overhand.yaml"
+    outside = tmp_path / "mine.yaml"
+    outside.write_text((knot_tying.ROOT / "config" / "demonstrations" / "overhand.yaml").read_text())
+    monkeypatch.chdir(tmp_path)
+    assert knot_tying.demonstration_file("mine.yaml") == str(outside.resolve())

@@ -302,6 +302,20 @@ def test_only_a_held_strands_carry_with_a_length_moves_aside():
         carry_moved_aside(MappedAction((5.0, 5.0), (5.0, 5.0), 0.1, "left", 0.011, hold_px=(9.0, 9.0), hold_lift_m=0.09), 20.0)
 
 
+@pytest.mark.parametrize("hold_px, side", [((150.0, 130.0), -1.0), ((150.0, 70.0), 1.0), ((150.0, 100.0), 1.0)])
+def test_a_carry_bent_round_the_hold_passes_its_clearance_from_the_hold_on_the_side_its_line_passes(hold_px, side):
+    from manipulation.demonstration_mapping import MappedAction, carry_around_the_hold
+
+    mapped = MappedAction((100.0, 100.0), (300.0, 100.0), 0.1, "left", 0.011, hold_px=hold_px, hold_lift_m=0.09)
+    bent = carry_around_the_hold(mapped, 75.0)
+    assert (bent.pick_px, bent.place_px, bent.hold_px) == (mapped.pick_px, mapped.place_px, mapped.hold_px)
+    assert bent.carry_via_px == pytest.approx((150.0, hold_px[1] + side * 75.0))  # a line through the hold goes round its left
+    with pytest.raises(ValueError, match="clearance_px"):
+        carry_around_the_hold(mapped, 0.0)
+    with pytest.raises(ValueError, match="holds a strand"):
+        carry_around_the_hold(MappedAction((0.0, 0.0), (10.0, 0.0), 0.1, "left", 0.011), 75.0)
+
+
 @pytest.mark.parametrize("end, arc_px", [("free", 11.0), ("adapter", 40.0)])
 def test_a_point_put_back_is_picked_on_the_trace_of_now_and_placed_where_it_lay_on_the_first_trace(end, arc_px):
     from manipulation.demonstration_mapping import put_back_where_it_began

@@ -301,6 +301,28 @@ def test_a_held_strand_too_near_the_carried_end_is_held_farther_along_the_trace(
     assert plan.parameters["hold_slide_m"] == pytest.approx(held_x + 0.06, abs=0.002)  # the record says how far, and which way
 
 
+def test_a_carry_bent_over_a_waypoint_passes_a_hold_its_straight_line_would_come_too_near(workspace, config, observe, straight_cable):
+    observation = observe([straight_cable((-0.3, -0.3), (-0.3, -0.15), 0.004), straight_cable((-0.27, 0.0), (0.2, 0.0), 0.004)])
+    low = replace(config.robot, lift_height_m=0.011)
+
+    def carry(**via):
+        pick, place, hold = _px(workspace, (-0.3, -0.2)), _px(workspace, (-0.3, 0.15)), _px(workspace, (-0.26, 0.0))
+        return plan_pick_and_place(
+            observation, workspace, pick_px=pick, place_px=place, robot_config=low, arm="left", hold_px=hold, hold_lift_m=0.04, **via
+        )
+
+    straight = carry()  # the carried end would pass 4 cm from the holding gripper
+    assert isinstance(straight, PlanFailure) and straight.reason == "arm_collision"
+    bent = carry(carry_via_px=_px(workspace, (-0.335, 0.0)))
+    assert isinstance(bent, Plan), bent
+    labels = [s.label for s in _waypoints(bent)]
+    assert labels.index("hold strand up") < labels.index("carry around the hold") < labels.index("carry under")
+    np.testing.assert_allclose(_target(bent, "carry around the hold", "left")[:2], (-0.335, 0.0), atol=0.002)
+    np.testing.assert_allclose(_target(bent, "carry under", "left")[:2], (-0.3, 0.15), atol=0.002)  # the place as asked
+    with pytest.raises(ValueError, match="carry_via_px"):
+        carry(carry_via_px=(float("nan"), 0.0))
+
+
 def test_perturbation_offset_stays_in_the_ten_cm_square(workspace, config, observe, straight_cable):
     observation = observe([straight_cable((-0.3, 0.0), (0.1, 0.0), 0.004)])
     tip_px = _px(workspace, (0.1, 0.0))

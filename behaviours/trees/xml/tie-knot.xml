@@ -89,6 +89,7 @@
                     <MapAction name="Map Action"/>
                     <PlaceWhereTheFirstTryAimed name="Place Where The First Try Aimed"/>
                     <CarryAsideForTheHold name="Carry Aside To Hold Where Demonstrated" hold_within_m="0.007" slide_up_to_m="0.015" carry_aside_m="0.02"/>
+                    <CarryAroundTheHold name="Carry Around The Hold Where The Arms Would Meet" clearance_m="0.062" up_to_m="0.102" step_m="0.01"/>
                     <PickAndPlace name="Pick And Place"/>
                   </Sequence>
                 </Fallback>
@@ -215,6 +216,11 @@
       <input_port name="hold_within_m" type="double" />
       <input_port name="slide_up_to_m" type="double" />
       <input_port name="carry_aside_m" type="double" />
+    </Action>
+    <Action ID="CarryAroundTheHold">
+      <input_port name="clearance_m" type="double" />
+      <input_port name="up_to_m" type="double" />
+      <input_port name="step_m" type="double" />
     </Action>
     <Action ID="PickAndPlace" />
   </TreeNodesModel>

@@ -238,6 +238,11 @@
       <input_port name="slide_up_to_m" type="double" />
       <input_port name="carry_aside_m" type="double" />
     </Action>
+    <Action ID="CarryAroundTheHold">
+      <input_port name="clearance_m" type="double" />
+      <input_port name="up_to_m" type="double" />
+      <input_port name="step_m" type="double" />
+    </Action>
     <Action ID="PickAndPlace" />
   </TreeNodesModel>
 </root>
