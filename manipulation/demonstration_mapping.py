@@ -124,8 +124,8 @@ def carry_around_the_hold(mapped: MappedAction, clearance_px: float) -> MappedAc
     """`mapped` with its carry passing over a point `clearance_px` from the held strand's grasp, on the side its straight line passes.
 
     The straight carry from pick to place can pass closer to the holding gripper than the arms
-    allow (or sweep the carrying arm across the holding one); bending it around the hold keeps
-    pick, place and hold where they were mapped, so the cable lies as demonstrated.
+    allow; bending it around the hold keeps pick, place and hold where they were mapped, so the
+    cable lies as demonstrated.
     """
     if mapped.hold_px is None:
         raise ValueError("only an action that holds a strand has a hold to carry around")

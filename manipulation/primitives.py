@@ -360,6 +360,8 @@ def plan_pick_and_place(
     lift_z = _lift_z(workspace, robot_config, pick)
     parameters = {"arm": arm, "grasp_m": pick.position_m, "place_m": tuple(float(v) for v in place_m[:2])}
     if hold_px is None:
+        if carry_via_px is not None:
+            raise ValueError("carry_via_px bends a carry round a held strand; this carry holds none (hold_px is None)")
         steps = (
             *_pick_steps(workspace, robot_config, [(arm, pick, GraspMode.PINCH)]),
             Waypoint((_target(arm, place_m[:2], lift_z, pick.yaw_rad),), "carry"),

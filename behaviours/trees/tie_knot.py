@@ -651,8 +651,10 @@ class CarryAroundTheHold(JobBehaviour):
     `up_to_m`, and the first bend the arms can make is kept.
 
     A demonstration mapped onto a new cable can put the held strand within the arms' 6 cm of the
-    carry's straight line; the hold can slide 3 cm along its strand, and a line passing 1-3 cm
-    from it needs more. Bending the carry leaves pick, place and hold where they were mapped.
+    carry's straight line; the hold can slide 3 cm along its strand, and a line passing 1-5 cm
+    from it needs more. Bending the carry leaves pick, place and hold where they were mapped. Where
+    the arms cross at the place itself (the carrying arm reaching past the holding gripper), no bend
+    helps, and the move fails as planned straight.
     """
 
     reads = (keys.OBSERVATION, keys.STATE, MAPPED_ACTION)
@@ -663,7 +665,7 @@ class CarryAroundTheHold(JobBehaviour):
         super().__init__(name)
         if not (0.0 < clearance_m <= up_to_m and step_m > 0.0):
             raise ValueError(f"a bend needs 0 < clearance_m <= up_to_m and step_m > 0, got {clearance_m}, {up_to_m} and {step_m}")
-        self.clearances_m = tuple(float(c) for c in np.arange(clearance_m, up_to_m + 1e-9, step_m))
+        self.clearances_m = tuple(round(float(c), 6) for c in np.arange(clearance_m, up_to_m + 1e-9, step_m))
 
     def inputs(self):
         return self.blackboard.get(keys.OBSERVATION), self.blackboard.get(keys.STATE), self.blackboard.get(MAPPED_ACTION)

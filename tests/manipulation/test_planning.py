@@ -321,6 +321,15 @@ def test_a_carry_bent_over_a_waypoint_passes_a_hold_its_straight_line_would_come
     np.testing.assert_allclose(_target(bent, "carry under", "left")[:2], (-0.3, 0.15), atol=0.002)  # the place as asked
     with pytest.raises(ValueError, match="carry_via_px"):
         carry(carry_via_px=(float("nan"), 0.0))
+    with pytest.raises(ValueError, match="holds none"):
+        plan_pick_and_place(
+            observation,
+            workspace,
+            pick_px=_px(workspace, (-0.3, -0.2)),
+            place_px=_px(workspace, (-0.3, 0.15)),
+            robot_config=low,
+            carry_via_px=_px(workspace, (-0.335, 0.0)),
+        )
 
 
 def test_perturbation_offset_stays_in_the_ten_cm_square(workspace, config, observe, straight_cable):
