@@ -53,12 +53,13 @@ def run_session(config: AppConfig, *, step_mode: bool = False, printer=print, ba
     label = f"{tree_label}_{session.backend}_{session.scene}_s{session.seed}"
     started = time.monotonic()
     backend = backend or make_backend(config, printer=printer)  # a SessionSetupError here leaves no record behind
+    keys.reset_blackboard()
+    root = create_tree(session.tree, config)  # so does a tree or demonstration file that cannot be built
     record = SessionRecord.create(session.out_dir, label)
     record.write_json("config.json", asdict(config))
     printer(f"session record: {record.folder}")
     services = make_services(config, backend, record)
-    keys.reset_blackboard()
-    tree = py_trees.trees.BehaviourTree(create_tree(session.tree, config))
+    tree = py_trees.trees.BehaviourTree(root)
     snapshots = _Snapshots(session.snapshots, record, printer)
     tree.visitors.append(snapshots.visitor)
     record.event("session_start", tree=session.tree, backend=session.backend, scene=session.scene, seed=session.seed)

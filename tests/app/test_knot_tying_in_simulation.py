@@ -44,6 +44,18 @@ def test_a_bad_demonstration_file_exits_2_naming_it_and_leaves_no_record(tmp_pat
     assert not out.exists()
 
 
+def test_a_session_run_without_the_command_line_leaves_no_record_when_its_demonstration_cannot_be_opened(tmp_path):
+    """The benchmarks call run_session directly; a trial whose demonstration could not be opened left an empty record folder."""
+    from app.session import run_session
+    from manipulation.demonstration import DemonstrationError
+
+    out = tmp_path / "runs"
+    config = load_config(overrides={"session": {"tree": "tie-knot", "demonstration": str(tmp_path / "missing.yaml"), "out_dir": str(out)}})
+    with pytest.raises(DemonstrationError, match="missing.yaml"):
+        run_session(config, printer=lambda *_: None)
+    assert not out.exists() or not list(out.iterdir())
+
+
 def test_the_demonstration_flag_replaces_the_presets_file(tmp_path, capsys):
     from app.demonstrate import PRESET
 
