@@ -107,12 +107,7 @@ def carry_moved_aside(mapped: MappedAction, away_px: float) -> MappedAction:
         raise ValueError("only an action that holds a strand has a carry to move aside from it")
     if not (np.isfinite(away_px) and away_px >= 0):
         raise ValueError(f"away_px must be a finite distance >= 0, got {away_px!r}")
-    pick, place, hold = (
-        _pixel(xy, name) for xy, name in ((mapped.pick_px, "pick_px"), (mapped.place_px, "place_px"), (mapped.hold_px, "hold_px"))
-    )
-    carry = place - pick
-    if np.linalg.norm(carry) < 1e-9:
-        raise ValueError("the carry has no length, so no side to move it to")
+    pick, place, hold, carry = _carry_pixels(mapped, "no side to move it to")
     square = np.array([-carry[1], carry[0]]) / np.linalg.norm(carry)
     if square @ (hold - pick) >= 0:
         square = -square
@@ -131,19 +126,24 @@ def carry_around_the_hold(mapped: MappedAction, clearance_px: float) -> MappedAc
         raise ValueError("only an action that holds a strand has a hold to carry around")
     if not (np.isfinite(clearance_px) and clearance_px > 0):
         raise ValueError(f"clearance_px must be a finite distance > 0, got {clearance_px!r}")
-    pick, place, hold = (
-        _pixel(xy, name) for xy, name in ((mapped.pick_px, "pick_px"), (mapped.place_px, "place_px"), (mapped.hold_px, "hold_px"))
-    )
-    carry = place - pick
-    length_sq = float(carry @ carry)
-    if length_sq < 1e-18:
-        raise ValueError("the carry has no length, so no line to bend")
-    nearest = pick + np.clip((hold - pick) @ carry / length_sq, 0.0, 1.0) * carry
+    pick, place, hold, carry = _carry_pixels(mapped, "no line to bend")
+    nearest = pick + np.clip((hold - pick) @ carry / float(carry @ carry), 0.0, 1.0) * carry
     away = nearest - hold
     if np.linalg.norm(away) < 1e-9:  # the line runs through the hold: go round on its left
         away = np.array([-carry[1], carry[0]])
     via = hold + clearance_px * away / np.linalg.norm(away)
     return replace(mapped, carry_via_px=(float(via[0]), float(via[1])))
+
+
+def _carry_pixels(mapped: MappedAction, lacking: str) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Pick, place and hold of a held strand's action as pixels, and the carry from pick to place, which must have a length."""
+    pick, place, hold = (
+        _pixel(xy, name) for xy, name in ((mapped.pick_px, "pick_px"), (mapped.place_px, "place_px"), (mapped.hold_px, "hold_px"))
+    )
+    carry = place - pick
+    if np.linalg.norm(carry) < 1e-9:
+        raise ValueError(f"the carry has no length, so {lacking}")
+    return pick, place, hold, carry
 
 
 def _trace_position(trace: np.ndarray, visits_px: np.ndarray, arc_px: float, px_per_m: float) -> TracePosition:

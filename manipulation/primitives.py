@@ -409,9 +409,7 @@ def plan_pick_and_place(
 
 
 def _carry_via(workspace: Workspace, via_px, arm: Arm, lift_z: float, yaw_rad: float) -> Waypoint:
-    xy = np.asarray(via_px, dtype=float).reshape(-1)
-    if xy.shape != (2,) or not np.isfinite(xy).all():
-        raise ValueError(f"carry_via_px must be one pixel (x, y), got {via_px!r}")
+    xy = _one_pixel(via_px, "carry_via_px")
     return Waypoint((_target(arm, workspace.pixel_to_table(xy[None])[0][:2], lift_z, yaw_rad),), "carry around the hold")
 
 
