@@ -94,6 +94,7 @@ from behaviours.trees.tie_knot import (
     MatchesDemonstration,
     NoCandidateAtAnAdapter,
     PickAndPlace,
+    PlaceAsOnTheFirstLook,
     PlaceWhereTheFirstTryAimed,
     PutBackWhereItBegan,
     RememberTheCableAsTheReplayBegan,
@@ -223,6 +224,7 @@ OUR_NODES: dict[str, NodeType] = {
     "ShowsDemonstratedKnot": NodeType(ShowsDemonstratedKnot, "Condition"),
     "RememberTheCableAsTheReplayBegan": NodeType(RememberTheCableAsTheReplayBegan, "Action"),
     "MapAction": NodeType(MapAction, "Action"),
+    "PlaceAsOnTheFirstLook": NodeType(PlaceAsOnTheFirstLook, "Action"),
     "PlaceWhereTheFirstTryAimed": NodeType(PlaceWhereTheFirstTryAimed, "Action"),
     "CarryAsideForTheHold": NodeType(
         CarryAsideForTheHold,

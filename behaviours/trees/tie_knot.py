@@ -113,6 +113,7 @@ def create_tie_knot_tree(config: AppConfig) -> py_trees.behaviour.Behaviour:
                             MatchesDemonstration("Matches Demonstration Before Action?"),
                             RememberTheCableAsTheReplayBegan("Remember The Cable As The Replay Began"),
                             MapAction("Map Action"),
+                            PlaceAsOnTheFirstLook("Place The First Action As On The First Look After Starting Over"),
                             PlaceWhereTheFirstTryAimed("Place Where The First Try Aimed"),
                             CarryAsideForTheHold(
                                 "Carry Aside To Hold Where Demonstrated", hold_within_m=0.007, slide_up_to_m=0.015, carry_aside_m=0.02
@@ -556,6 +557,49 @@ class MapAction(JobBehaviour):
         self.feedback_message = (
             f"action {step + 1} of {count}, {mapped.arm} arm: pick {pick} {mapped.pick_arc_m:.2f} m along, place {place}{under}"
         )
+        return Status.SUCCESS
+
+
+class PlaceAsOnTheFirstLook(JobBehaviour):
+    """After the replay started over, its first action places where that action maps on the look the first replay began
+    with; its pick is found anew.
+
+    Putting the cable back lays its two ends where that look had them, not the direction the free
+    end leaves in, and the demonstration's place is a displacement in the frame along the cable at
+    the pick, so it turns with that direction: in B1 2014 under faults the place moved 9.5 cm, and
+    the next action's place then lay off the table. Mapped on the first look, the first action
+    lays the cable as the first replay did.
+    """
+
+    reads = (FIRST_STATE, STARTS_OVER, STEP, DEMONSTRATION, MAPPED_ACTION)
+    writes = (MAPPED_ACTION,)
+    unexpected_error_kind = FailureKind.PRECONDITION
+
+    def inputs(self):
+        starts, step = self.blackboard.get(STARTS_OVER), self.blackboard.get(STEP)
+        if starts == 0 or step != 0:
+            return None
+        return self.blackboard.get(FIRST_STATE), self.blackboard.get(DEMONSTRATION), self.blackboard.get(MAPPED_ACTION)
+
+    def work(self, inputs, cancel: threading.Event):
+        if inputs is None:
+            return None
+        first, demonstration, mapped = inputs
+        on_first = self.services.manipulation.map_action(first, demonstration.actions[0], by=demonstration.replay_by)
+        return mapped, dataclasses.replace(mapped, place_px=on_first.place_px)
+
+    def finish(self, chosen) -> Status:
+        if chosen is None:
+            step = self.blackboard.get(STEP)
+            self.feedback_message = "the first replay: the place as mapped" if step == 0 else f"action {step + 1}: the place as mapped"
+            return Status.SUCCESS
+        mapped, placed = chosen
+        self.blackboard.set(MAPPED_ACTION, placed)
+        self.services.record.event(
+            "place_as_first_look", behaviour=self.name, place_px=list(placed.place_px), as_mapped_px=list(mapped.place_px)
+        )
+        (x, y), (mx, my) = placed.place_px, mapped.place_px
+        self.feedback_message = f"started over: place at ({x:.0f}, {y:.0f}), as on the first look (mapped now, ({mx:.0f}, {my:.0f}))"
         return Status.SUCCESS
 
 

@@ -204,10 +204,38 @@ def test_a_loop_pulled_out_by_the_last_action_puts_the_cable_back_as_it_began_an
     manipulation = services.manipulation
     assert [(end, start is first) for end, _, start in manipulation.put_back] == [("adapter", True), ("free", True)]
     assert manipulation.calls == ["pick_and_place"] * 8  # three actions, two moves putting the cable back, three actions again
-    assert [action for action, _ in manipulation.mapped] == list(demonstration().actions) * 2
+    actions = demonstration().actions
+    again = [actions[0], actions[0], *actions[1:]]  # the first action mapped on the look of now, then on the first look
+    assert [action for action, _ in manipulation.mapped] == [*actions, *again]
     assert board.get(STARTS_OVER) == 1
     failures = [f["message"] for kind, f in services.record.events if kind == "failure"]
     assert failures == ["after the last action (3): the cable shows 0 crossing(s), the demonstration 3"]
+
+
+def test_the_first_action_after_starting_over_places_as_on_the_first_look_and_finds_its_pick_anew(make_services, tmp_path):
+    scripted = perception([0, 1, 2, 0, 0, 0, 0, 1, 2, 3])  # the loop pulled out by the last action; put back; again
+    first = scripted.states[0]
+    services = make_services(scripted)
+    manipulation = services.manipulation
+    mapping = manipulation.map_action
+
+    def turned(cable, action, *, by):  # every look but the first finds the cable's end turned: pick and place 25 px over
+        mapped = mapping(cable, action, by=by)
+        if cable is first:
+            return mapped
+        return dataclasses.replace(
+            mapped, pick_px=(mapped.pick_px[0] + 25.0, mapped.pick_px[1]), place_px=(mapped.place_px[0] + 25.0, mapped.place_px[1])
+        )
+
+    manipulation.map_action = turned
+    status, _ = run(services, tmp_path)
+    assert status == Status.SUCCESS
+    first_action, again, second_again = manipulation.placed[0], manipulation.placed[5], manipulation.placed[6]
+    assert again.place_px == first_action.place_px and again.pick_px == (first_action.pick_px[0] + 25.0, first_action.pick_px[1])
+    assert second_again.place_px == manipulation.placed[1].place_px  # action 2 of the replay begun again: the place as mapped
+    events = [f for kind, f in services.record.events if kind == "place_as_first_look"]
+    assert len(events) == 1 and events[0]["place_px"] == list(first_action.place_px)
+    assert events[0]["as_mapped_px"] == [first_action.place_px[0] + 25.0, first_action.place_px[1]]
 
 
 def test_a_loop_lost_on_every_replay_starts_over_until_the_sessions_time_limit(make_services, tmp_path):

@@ -161,6 +161,7 @@
     <Condition ID="ShowsDemonstratedKnot" />
     <Action ID="RememberTheCableAsTheReplayBegan" />
     <Action ID="MapAction" />
+    <Action ID="PlaceAsOnTheFirstLook" />
     <Action ID="PlaceWhereTheFirstTryAimed" />
     <Action ID="CarryAsideForTheHold">
       <input_port name="hold_within_m" type="double" />

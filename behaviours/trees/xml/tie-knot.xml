@@ -87,6 +87,7 @@
                     <MatchesDemonstration name="Matches Demonstration Before Action?"/>
                     <RememberTheCableAsTheReplayBegan name="Remember The Cable As The Replay Began"/>
                     <MapAction name="Map Action"/>
+                    <PlaceAsOnTheFirstLook name="Place The First Action As On The First Look After Starting Over"/>
                     <PlaceWhereTheFirstTryAimed name="Place Where The First Try Aimed"/>
                     <CarryAsideForTheHold name="Carry Aside To Hold Where Demonstrated" hold_within_m="0.007" slide_up_to_m="0.015" carry_aside_m="0.02"/>
                     <CarryAroundTheHold name="Carry Around The Hold Where The Arms Would Meet" clearance_m="0.062" up_to_m="0.102" step_m="0.01"/>
@@ -211,6 +212,7 @@
     <Condition ID="ShowsDemonstratedKnot" />
     <Action ID="RememberTheCableAsTheReplayBegan" />
     <Action ID="MapAction" />
+    <Action ID="PlaceAsOnTheFirstLook" />
     <Action ID="PlaceWhereTheFirstTryAimed" />
     <Action ID="CarryAsideForTheHold">
       <input_port name="hold_within_m" type="double" />
