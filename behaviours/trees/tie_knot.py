@@ -576,8 +576,8 @@ class PlaceAsOnTheFirstLook(JobBehaviour):
     unexpected_error_kind = FailureKind.PRECONDITION
 
     def inputs(self):
-        starts, step = self.blackboard.get(STARTS_OVER), self.blackboard.get(STEP)
-        if starts == 0 or step != 0:
+        starts = self.blackboard.get(STARTS_OVER) if self.blackboard.exists(STARTS_OVER) else 0  # a tree that never starts over
+        if starts == 0 or self.blackboard.get(STEP) != 0:
             return None
         return self.blackboard.get(FIRST_STATE), self.blackboard.get(DEMONSTRATION), self.blackboard.get(MAPPED_ACTION)
 

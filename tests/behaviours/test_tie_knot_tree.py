@@ -238,6 +238,29 @@ def test_the_first_action_after_starting_over_places_as_on_the_first_look_and_fi
     assert events[0]["as_mapped_px"] == [first_action.place_px[0] + 25.0, first_action.place_px[1]]
 
 
+def test_placing_as_on_the_first_look_in_a_tree_that_never_starts_over_keeps_the_mapping(make_services):
+    from behaviours.trees.tie_knot import MAPPED_ACTION, STEP, PlaceAsOnTheFirstLook
+    from manipulation.demonstration_mapping import MappedAction
+
+    keys.reset_blackboard()
+    board = py_trees.blackboard.Blackboard
+    mapped = MappedAction(pick_px=(10.0, 10.0), place_px=(40.0, 50.0), pick_arc_m=0.1, arm="left", lift_m=0.05)
+    board.set(MAPPED_ACTION, mapped)
+    board.set(STEP, 0)  # no start-over decorator above it: its count was never written
+    node = PlaceAsOnTheFirstLook("Place The First Action As On The First Look After Starting Over")
+    node.setup(services=make_services(perception([0])))
+    for _ in range(1000):
+        node.tick_once()
+        if node.status != Status.RUNNING:
+            break
+        time.sleep(0.001)
+    assert (
+        node.status == Status.SUCCESS
+        and board.get(MAPPED_ACTION) == mapped
+        and node.feedback_message == "the first replay: the place as mapped"
+    )
+
+
 def test_a_loop_lost_on_every_replay_starts_over_until_the_sessions_time_limit(make_services, tmp_path):
     services = make_services(perception([0, 1, 0]))  # action 2 never finds the loop action 1 laid: 0 crossings, every look after
     status, board = run(services, tmp_path, max_minutes=1.0)
